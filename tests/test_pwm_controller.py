@@ -273,3 +273,102 @@ def test_duty_stays_in_range_and_bad_input_is_refused() -> None:
     trace = run_control(ctrl, hand, staircase((90, 10), step_s=2.0, rest_s=0.5), 35.0, record=True)
     assert float(trace.duty.min()) >= 0.0 and float(trace.duty.max()) <= 1.0
     assert math.isfinite(float(trace.angle_rad.sum()))
+
+
+class _Recorder:
+    """Wraps a controller and keeps every angle array it was given (step and reference)."""
+
+    def __init__(self, inner: PWMController) -> None:
+        self.inner, self.batch, self.n_actuators = inner, inner.batch, inner.n_actuators
+        self.config, self.seen_step, self.seen_ref = inner.config, [], []  # type: ignore[var-annotated]
+
+    @property
+    def moves(self) -> np.ndarray:
+        return self.inner.moves
+
+    def set_reference(self, reference_rad: object, angles_rad: np.ndarray) -> None:
+        self.seen_ref.append(np.array(angles_rad))
+        self.inner.set_reference(reference_rad, angles_rad)  # type: ignore[arg-type]
+
+    def step(self, angles_rad: np.ndarray) -> np.ndarray:
+        self.seen_step.append(np.array(angles_rad))
+        return self.inner.step(angles_rad)
+
+
+def test_measure_hook_default_is_ground_truth_and_identity_changes_nothing() -> None:
+    protocol = staircase((40, 20), step_s=1.0, rest_s=0.2)
+    a = run_control(_controller(), SMAHand(), protocol, 20.0, record=True)
+    calls: list[float] = []
+
+    def identity(true_rad: np.ndarray, t_s: float) -> np.ndarray:
+        calls.append(t_s)
+        return true_rad
+
+    b = run_control(_controller(), SMAHand(), protocol, 20.0, record=True, measure=identity)
+    np.testing.assert_array_equal(a.angle_rad, b.angle_rad)
+    np.testing.assert_array_equal(a.duty, b.duty)
+    # the reading of tick k is taken at its start: the angle recorded at the end of tick k-1
+    np.testing.assert_array_equal(b.measured_rad[1:], b.angle_rad[:-1])
+    np.testing.assert_array_equal(a.measured_rad, b.measured_rad)
+    # once per control tick (110) plus once per reference change (3 segments)
+    assert len(calls) == 110 + 3
+    assert calls[0] == 0.0 and calls[-1] == pytest.approx(2.18)
+    assert float(b.missing_ticks.sum()) == 0.0
+
+
+def test_measure_hook_nan_holds_the_last_valid_measurement() -> None:
+    """A marker lost from t = 0.5 s to 0.9 s on actuator 2: the controller is given the last
+    valid measurement (the one at 0.48 s), the other actuators are untouched."""
+    offset = 0.5 * DEG  # a visible measurement error, so "held" differs from "true"
+
+    def camera(true_rad: np.ndarray, t_s: float) -> np.ndarray:
+        seen = true_rad + offset
+        if 0.5 - 1e-9 <= t_s < 0.9 - 1e-9:
+            seen[:, 2] = np.nan
+        return seen
+
+    rec = _Recorder(_controller())
+    hand = SMAHand()
+    trace = run_control(
+        rec,
+        hand,
+        [Segment(2.0, 60 * DEG)],
+        20.0,
+        record=True,
+        measure=camera,  # type: ignore[arg-type]
+    )
+    seen = np.array(rec.seen_step)[:, 0, :]  # (ticks, 8); tick k is read at t = 0.02 k
+    true_before = np.concatenate([np.zeros((1, 8)), trace.angle_rad[:-1]])  # true at reading
+    lost = np.arange(25, 45)  # t = 0.50 ... 0.88 s
+    kept = np.setdiff1d(np.arange(100), lost)
+    np.testing.assert_allclose(seen[kept], true_before[kept] + offset, atol=1e-15)
+    np.testing.assert_array_equal(seen[lost, 2], np.full(20, seen[24, 2]))
+    assert seen[24, 2] != true_before[30, 2]  # the joint moved meanwhile: a real hold
+    np.testing.assert_allclose(seen[lost][:, [0, 1, 3]], true_before[lost][:, [0, 1, 3]] + offset)
+    assert trace.missing_ticks[0, 2] == 20 and trace.missing_ticks.sum() == 20
+    np.testing.assert_array_equal(trace.measured_rad, seen)
+    # lost before any valid reading: the true start pose (rest, 0) is held
+    rec2 = _Recorder(_controller())
+    run_control(
+        rec2,  # type: ignore[arg-type]
+        SMAHand(),
+        [Segment(0.1, 30 * DEG)],
+        20.0,
+        measure=lambda x, t: np.full_like(x, np.nan),
+    )
+    assert float(np.abs(np.array(rec2.seen_step)).max()) == 0.0
+
+
+def test_measure_hook_bad_output_is_refused() -> None:
+    with pytest.raises(UserError, match="measure returned shape"):
+        run_control(
+            _controller(), SMAHand(), [Segment(0.1, 0.3)], 20.0, measure=lambda x, t: x[:, :4]
+        )
+    with pytest.raises(UserError, match="infinite"):
+        run_control(
+            _controller(),
+            SMAHand(),
+            [Segment(0.1, 0.3)],
+            20.0,
+            measure=lambda x, t: np.full_like(x, np.inf),
+        )

@@ -5,6 +5,7 @@ from neuromanip.control.baselines import PIDConfig as PIDConfig
 from neuromanip.control.baselines import PIDController as PIDController
 from neuromanip.control.baselines import mlp_controller as mlp_controller
 from neuromanip.control.pwm import ControlTrace as ControlTrace
+from neuromanip.control.pwm import MeasureFn as MeasureFn
 from neuromanip.control.pwm import PWMConfig as PWMConfig
 from neuromanip.control.pwm import PWMController as PWMController
 from neuromanip.control.pwm import Segment as Segment

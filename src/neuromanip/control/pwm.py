@@ -900,6 +900,15 @@ class ControlTrace:
     reference_rad: FloatArray  # (ticks, n_actuators)
     ambient_c: FloatArray  # (ticks,)
     end_time_s: float
+    # (ticks, n_actuators): what the controller saw (hand 0) at the start of each tick
+    # (time_s - period), NaN readings replaced by the held last valid measurement
+    measured_rad: FloatArray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+    # (batch, n_actuators): ticks at which the measurement was missing (NaN) and held
+    missing_ticks: FloatArray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
+
+
+#: ``measure(angles_true_rad (batch, n_actuators), t_s) -> angles seen (rad, NaN = missing)``
+MeasureFn = Callable[[FloatArray, float], FloatArray]
 
 
 def staircase(
@@ -925,12 +934,22 @@ def run_control(
     start_time_s: float = 0.0,
     band_deg: float = 1.0,
     record: bool = False,
+    measure: MeasureFn | None = None,
 ) -> ControlTrace:
     """Drive ``hand`` with ``controller`` through ``segments`` (thermal model at the hand's
     ``dt_s``, control at the controller's period).
 
     ``ambient_c``: a temperature (C) or a function of the scenario time (s, counted from
     ``start_time_s``), read once per control period. ``band_deg``: the settling band.
+
+    ``measure(angles_true_rad, t_s)``: what the controller sees, called once per control
+    period (and at each reference change) with the hand's true actuated angles (batch,
+    n_actuators) and the scenario time t_s of that reading; it returns an array of the same
+    shape (rad). A NaN entry means "no measurement" (e.g. a marker the camera lost): the
+    controller is then given that actuator's last valid measurement (held; before any
+    valid one, the true angle at the start of the run: the hand starts from a known pose).
+    ``None`` (the default) is the ground truth. Errors, settling and energy in the result
+    are always of the true angles.
     """
     period = float(getattr(getattr(controller, "config", None), "control_period_s", 0.02))
     dt = hand.config.wire.dt_s
@@ -943,11 +962,39 @@ def run_control(
     band = band_deg * DEG
     t = start_time_s
     results: list[SegmentResult] = []
-    series: dict[str, list[object]] = {"t": [], "angle": [], "duty": [], "ref": [], "amb": []}
+    series: dict[str, list[object]] = {
+        "t": [],
+        "angle": [],
+        "seen": [],
+        "duty": [],
+        "ref": [],
+        "amb": [],
+    }
     angles = hand.actuated_angles_rad
+    held = angles.copy()  # the last valid measurement per actuator
+    missing = np.zeros(angles.shape)
+
+    def observe(true_rad: FloatArray, t_s: float) -> FloatArray:
+        """The measured angles, NaN entries replaced by the held last valid ones."""
+        nonlocal held
+        if measure is None:
+            return true_rad
+        seen = np.asarray(measure(true_rad.copy(), t_s), dtype=np.float64)
+        if seen.shape != true_rad.shape:
+            raise UserError(
+                f"measure returned shape {seen.shape}, expected {true_rad.shape} (batch, "
+                "n_actuators)"
+            )
+        if bool(np.isinf(seen).any()):
+            raise UserError("measure returned an infinite angle (use NaN for a missing one)")
+        gone = np.isnan(seen)
+        missing[gone] += 1
+        held = np.where(gone, held, seen)
+        return held.copy()
+
     for seg in segments:
         n_ticks = round(seg.duration_s / period)
-        controller.set_reference(seg.reference_rad, angles)
+        controller.set_reference(seg.reference_rad, observe(angles, t))
         ref = np.broadcast_to(np.asarray(seg.reference_rad, dtype=np.float64), angles.shape)
         energy0 = hand.wires.energy_j.sum(axis=1)
         moves0 = np.array(getattr(controller, "moves", np.zeros(angles.shape)), dtype=np.float64)
@@ -955,7 +1002,8 @@ def run_control(
         amb_sum = 0.0
         for k in range(n_ticks):
             amb = check_temperature("ambient_c", ambient(t))
-            duty = controller.step(angles)
+            seen = observe(angles, t)
+            duty = controller.step(seen)
             angles = hand.advance(duty, amb, n_sub)
             t += period
             amb_sum += float(np.mean(amb))
@@ -964,6 +1012,7 @@ def run_control(
             if record:
                 series["t"].append(t)
                 series["angle"].append(angles[0].copy())
+                series["seen"].append(seen[0].copy())
                 series["duty"].append(np.asarray(duty)[0].copy())
                 series["ref"].append(ref[0].copy())
                 series["amb"].append(float(np.mean(amb)))
@@ -992,4 +1041,6 @@ def run_control(
         reference_rad=stack("ref", n_act),
         ambient_c=np.array(series["amb"]),
         end_time_s=t,
+        measured_rad=stack("seen", n_act),
+        missing_ticks=missing,
     )
