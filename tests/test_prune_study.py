@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -196,6 +197,16 @@ def test_existing_study_needs_resume_and_the_same_options(tmp_path: Path) -> Non
         PruneStudy(TINY_ARM, TINY_DQN, prune, out)
     with pytest.raises(UserError, match="options differ"):
         PruneStudy(TINY_ARM, TINY_DQN, PruneConfig(steps=2), out, resume=True)
+    # The τ sweep only adds jobs: --resume --sweep-tau may add it, nothing else may change.
+    swept = dataclasses.replace(prune, sweep_tau=True, sweep_taus=(0.0, 0.1))
+    with pytest.raises(UserError, match="already holds a pruning study"):
+        PruneStudy(TINY_ARM, TINY_DQN, swept, out)
+    with pytest.raises(UserError, match="options differ"):
+        PruneStudy(TINY_ARM, TINY_DQN, dataclasses.replace(swept, steps=2), out, resume=True)
+    assert json.loads((out / "study.json").read_text())["prune"]["sweep_tau"] is False
+    PruneStudy(TINY_ARM, TINY_DQN, swept, out, resume=True)
+    saved = json.loads((out / "study.json").read_text())["prune"]
+    assert (saved["sweep_tau"], saved["sweep_taus"]) == (True, [0.0, 0.1])
     (tmp_path / "other").mkdir()
     (tmp_path / "other" / "file.txt").write_text("x")
     with pytest.raises(UserError, match="not empty"):
@@ -268,6 +279,33 @@ def test_moving_policy_turns_the_first_joint_and_activations_match(tmp_path: Pat
     assert [a.shape for a in layers] == [(1, 4, 12, 4), (1, 4, 12, 3)]
     for got, want in zip(layers, expected, strict=True):
         np.testing.assert_array_equal(got, want)
+
+
+def test_record_activations_issue_form_rolls_out_the_policy(tmp_path: Path) -> None:
+    """record_activations(policy_or_checkpoint, env_id, episodes, seed), the issue's form."""
+    arm = ArmConfig(n_joints=2, max_steps=9)
+    net = constant_policy(2, 2, [2, 0])
+    save_policy(tmp_path / "p.safetensors", net.state_dict(), arm)
+    obs = sample_episode_observations(net, episodes=3, seed=7, arm=arm)
+    expected = record_activations(net, obs)
+    from_file = record_activations(tmp_path / "p.safetensors", "neuromanip/ReachPlanar-v0", 3, 7)
+    assert [a.shape for a in from_file] == [(2, 3, 9, 4), (2, 3, 9, 3)]
+    for got, want in zip(from_file, expected, strict=True):
+        np.testing.assert_array_equal(got, want)
+    # A policy file with given observations, and one member of the rolled-out form.
+    again = record_activations(str(tmp_path / "p.safetensors"), obs)
+    for got, want in zip(again, expected, strict=True):
+        np.testing.assert_array_equal(got, want)
+    one = record_activations(
+        tmp_path / "p.safetensors", "neuromanip/ReachPlanar-v0", 3, 7, members=[1]
+    )
+    np.testing.assert_array_equal(one[1], expected[1][1:])
+    with pytest.raises(UserError, match="episodes and seed belong to the env_id form"):
+        record_activations(net, obs, 3, 7)
+    with pytest.raises(UserError, match=r"member ids \[4\] out of range"):
+        record_activations(net, "neuromanip/ReachPlanar-v0", 1, 0, members=[4])
+    with pytest.raises(UserError, match="not a registered"):
+        record_activations(net, "nope/Nothing-v0", 1, 0)
 
 
 def test_gymnasium_path_runs_another_registered_id() -> None:

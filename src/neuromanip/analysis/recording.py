@@ -2,13 +2,15 @@
 
 The seed (001, §4) records every hidden neuron's activation at every step of m sample
 episodes. Here the episodes are given as their observations, ``episodes × steps ×
-obs_dim``, and the network is run on all of them in batches without gradients; rolling
-out the episodes (which needs a policy and an environment) is the caller's part.
+obs_dim``, and the network is run on all of them in batches without gradients. The
+issue's form ``record_activations(policy_or_checkpoint, env_id, episodes, seed)`` rolls
+the network's own greedy episodes out first (``analysis.sampling``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -22,20 +24,36 @@ _BATCH_ROWS = 16384
 
 
 def record_activations(
-    net: MLPEnsemble,
-    observations: ArrayLike,
+    net: MLPEnsemble | str | Path,
+    observations: ArrayLike | str,
+    episodes: int | None = None,
+    seed: int | None = None,
     *,
     members: Sequence[int] | None = None,
 ) -> list[NDArray[np.float32]]:
     """Post-ReLU activations of every hidden layer for a batch of episodes.
 
+    Two call forms:
+
+    * ``record_activations(net, observations)``: the network run on given episodes.
+    * ``record_activations(policy_or_checkpoint, env_id, episodes, seed)`` (the issue's
+      interface): the network's own greedy sample episodes on the Gymnasium id
+      ``env_id`` are rolled out first
+      (:func:`neuromanip.analysis.sampling.record_policy_activations`; ``episodes``
+      defaults to the paper's m = 500, ``seed`` to 0).
+
     Args:
-        net: the ensemble; member m's layer l is ``relu(h · weight{l}[m] + bias{l}[m])``,
-            the same computation as :meth:`MLPEnsemble.forward_hidden`.
+        net: the ensemble, or a policy file / run folder written by ``neuromanip reach
+            train`` (loaded with its arm); member m's layer l is
+            ``relu(h · weight{l}[m] + bias{l}[m])``, the same computation as
+            :meth:`MLPEnsemble.forward_hidden`.
         observations: network inputs, either ``episodes × steps × obs_dim`` (the same
             episodes for every recorded member) or ``M × episodes × steps × obs_dim`` with
             one set of episodes per ensemble member (M = ``net.members``, indexed by
-            member id). Finite values in the network's input units.
+            member id), finite values in the network's input units; or a Gymnasium id
+            (a string) for the second call form.
+        episodes: sample episodes per member (second form only).
+        seed: seed of the sample episodes (second form only).
         members: member ids to record (default: all, in order).
 
     Returns:
@@ -47,12 +65,19 @@ def record_activations(
         UserError: observations of the wrong shape or width, NaN/inf, or a member id out
             of range.
     """
-    ids = list(range(net.members)) if members is None else [int(k) for k in members]
-    if not ids:
-        raise UserError("record_activations: members is empty")
-    bad = [k for k in ids if not 0 <= k < net.members]
-    if bad:
-        raise UserError(f"member ids {bad} out of range for an ensemble of {net.members}")
+    if isinstance(observations, str):
+        return _record_policy(net, observations, episodes, seed, members)
+    if episodes is not None or seed is not None:
+        raise UserError(
+            "record_activations: episodes and seed belong to the env_id form "
+            "record_activations(policy, env_id, episodes, seed); with given observations "
+            "leave them out"
+        )
+    if not isinstance(net, MLPEnsemble):
+        from neuromanip.rl.policy import load_network
+
+        net, _ = load_network(net)
+    ids = _member_ids(net, members)
     obs = np.asarray(observations, dtype=np.float64)
     if obs.ndim == 3:
         per_member = False
@@ -95,6 +120,41 @@ def record_activations(
                 h = torch.relu(torch.baddbmm(b, h, w))
                 out[layer][:, r0:r1] = h.numpy()
     return [a.reshape(len(ids), episodes, steps, a.shape[-1]) for a in out]
+
+
+def _member_ids(net: MLPEnsemble, members: Sequence[int] | None) -> list[int]:
+    """Checked member ids (default: all, in order)."""
+    ids = list(range(net.members)) if members is None else [int(k) for k in members]
+    if not ids:
+        raise UserError("record_activations: members is empty")
+    bad = [k for k in ids if not 0 <= k < net.members]
+    if bad:
+        raise UserError(f"member ids {bad} out of range for an ensemble of {net.members}")
+    return ids
+
+
+def _record_policy(
+    source: MLPEnsemble | str | Path,
+    env_id: str,
+    episodes: int | None,
+    seed: int | None,
+    members: Sequence[int] | None,
+) -> list[NDArray[np.float32]]:
+    """The env_id form of :func:`record_activations`: roll out, then record."""
+    from neuromanip.analysis.sampling import record_policy_activations
+
+    episodes = 500 if episodes is None else episodes  # the paper's m = 500
+    layers = record_policy_activations(source, env_id, episodes, 0 if seed is None else seed)
+    if members is None:
+        return layers
+    count = layers[0].shape[0]
+    ids = [int(k) for k in members]
+    if not ids:
+        raise UserError("record_activations: members is empty")
+    bad = [k for k in ids if not 0 <= k < count]
+    if bad:
+        raise UserError(f"member ids {bad} out of range for an ensemble of {count}")
+    return [np.ascontiguousarray(a[ids]) for a in layers]
 
 
 def episode_activations(

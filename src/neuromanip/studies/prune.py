@@ -236,6 +236,8 @@ class PruneStudy:
                 f"--out: {str(self.out)!r} is not empty and holds no pruning study; "
                 "choose an empty or new folder"
             )
+        if resume:
+            self._allow_added_sweep()
         open_run_folder(
             self.out,
             self.config_json,
@@ -243,6 +245,32 @@ class PruneStudy:
             config_name="study.json",
             what="pruning study",
         )
+
+    def _allow_added_sweep(self) -> None:
+        """Let ``--resume --sweep-tau`` add the τ sweep to an existing study.
+
+        The sweep only adds jobs (``sweep_tau…`` files) on the same trained networks and
+        changes no other part, so a study.json that differs from this configuration in
+        nothing but ``sweep_tau`` / ``sweep_taus`` is updated to it (atomically) before
+        the usual same-options check; any other difference is still refused.
+        """
+        config_file = self.out / "study.json"
+        if not config_file.exists():
+            return
+        try:
+            saved = json.loads(config_file.read_text())
+        except (OSError, json.JSONDecodeError):
+            return  # open_run_folder reports the unreadable file
+        wanted = json.loads(json.dumps(to_jsonable(self.config_json), sort_keys=True))
+        if not isinstance(saved, dict) or not isinstance(saved.get("prune"), dict):
+            return
+        additive = ("sweep_tau", "sweep_taus")
+        strip = {k: v for k, v in saved["prune"].items() if k not in additive}
+        if {**saved, "prune": strip} == {
+            **wanted,
+            "prune": {k: v for k, v in wanted["prune"].items() if k not in additive},
+        } and saved != wanted:
+            atomic_write_json(config_file, self.config_json)
 
     @property
     def steps_dir(self) -> Path:
@@ -651,6 +679,10 @@ def _aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
             "accuracy_after_reduction": None,
             "episodes_to_revalidate": None,
             "validated": None,
+            "episodes_retrained": None,
+            "neurons_removed": None,
+            "silent_neurons": None,
+            "accuracy_change": None,
             "networks": [],
         }
     depth = max(len(r["neurons_per_layer"]) for r in records)
@@ -674,5 +706,23 @@ def _aggregate(records: list[dict[str, Any]]) -> dict[str, Any]:
         ),
         "episodes_to_revalidate": float(np.mean(episodes)) if episodes else None,
         "validated": float(np.mean([bool(r["validated"]) for r in records])),
+        # Training episodes spent, failed retrainings (the whole budget) included.
+        "episodes_retrained": float(np.mean([r["episodes_retrained"] for r in records])),
+        # Hidden neurons the reduction took away, and how many of those were silent
+        # (maximum activation 0 on the sample episodes); equal means only silent ones went.
+        "neurons_removed": float(
+            np.mean([sum(r["neurons_before"]) - r["total_neurons"] for r in records])
+        ),
+        "silent_neurons": (
+            float(np.mean([sum(r["silent_neurons"]) for r in records]))
+            if all("silent_neurons" in r for r in records)
+            else None
+        ),
+        # Accuracy after minus before the reduction on the same 300 goals (paired).
+        "accuracy_change": float(
+            np.mean(
+                [r["accuracy_after_reduction"] - r["accuracy_before_reduction"] for r in records]
+            )
+        ),
         "networks": records,
     }

@@ -133,9 +133,6 @@ def tau_sweep(results: dict[str, Any], stem: Path) -> list[Path]:
         np.nan if r["accuracy_after_reduction"] is None else 100 * r["accuracy_after_reduction"]
         for r in rows
     ]
-    eps = [
-        np.nan if r["episodes_to_revalidate"] is None else r["episodes_to_revalidate"] for r in rows
-    ]
     axes[0].plot(taus, size, "o-")
     axes[0].axhline(results["initial_total_neurons"], color="k", ls=":", lw=1, label="initial")
     axes[0].set_ylabel("hidden neurons after one step")
@@ -149,8 +146,7 @@ def tau_sweep(results: dict[str, Any], stem: Path) -> list[Path]:
     )
     axes[1].set_ylabel("accuracy before retraining [%]")
     axes[1].set_ylim(0, 100)
-    axes[2].plot(taus, eps, "o-", color="tab:green")
-    axes[2].set_ylabel("episodes until validation again")
+    _retraining_panel(axes[2], rows, results["retrain_budget_episodes"])
     for ax in axes:
         ax.set_xlabel("cluster threshold tau")
         ax.axvline(results["paper_tau"], color="tab:gray", lw=0.8)
@@ -159,6 +155,23 @@ def tau_sweep(results: dict[str, Any], stem: Path) -> list[Path]:
         "(seed Fig. 4A; grey: the paper's tau = 0.2)"
     )
     return save_figure(fig, stem)
+
+
+def _retraining_panel(ax: Any, rows: list[dict[str, Any]], budget: int) -> None:
+    """Episodes until each network passes validation again, per τ; a retraining that
+    spent its whole budget without passing is drawn as a red cross at the budget."""
+    means = []
+    for row in rows:
+        passed = [r["episodes_to_revalidate"] for r in row["networks"] if r["validated"]]
+        failed = [r for r in row["networks"] if not r["validated"]]
+        ax.plot([row["tau"]] * len(passed), passed, ".", color="tab:green", alpha=0.6)
+        if failed:
+            ax.plot([row["tau"]] * len(failed), [budget] * len(failed), "x", color="tab:red")
+        means.append(np.mean(passed) if passed else np.nan)
+    ax.plot([r["tau"] for r in rows], means, "o-", color="tab:green", label="mean of passed")
+    ax.axhline(budget, color="tab:red", ls=":", lw=0.8, label="budget (x: not passed)")
+    ax.set_ylabel("episodes until validation again")
+    ax.legend(fontsize=7)
 
 
 def reduction_steps(results: dict[str, Any], stem: Path) -> list[Path]:
