@@ -220,3 +220,62 @@ def test_bad_input_is_refused_with_a_clear_error() -> None:
         hand.set_passive_pose(np.full(20, -1.0))
     with pytest.raises(UserError, match="unknown joint"):
         joint_index("index.knuckle")
+
+
+def test_compiled_kernels_equal_their_python_source() -> None:
+    """numba's machine code of the wire and hand kernels gives exactly what the same
+    functions give interpreted (no fast-math: IEEE arithmetic, same libm)."""
+    from neuromanip.sim import sma_hand, sma_wire
+    from neuromanip.sim.jit import HAVE_NUMBA
+
+    if not HAVE_NUMBA:
+        pytest.skip("numba not installed: the kernels run as Python already")
+    rng = np.random.default_rng(7)
+    k = sma_wire.wire_constants(sma_wire.WireConfig())
+    for _ in range(300):
+        args = (
+            float(rng.uniform(0, 1)),
+            float(rng.uniform(10, 40)),
+            float(rng.uniform(50, 180)),
+            float(rng.uniform(20, 110)),
+            float(rng.uniform(0, 1)),
+            float(rng.uniform(0.5, 2)),
+            float(rng.uniform(0, 1)),
+            float(rng.uniform(0, 2)),
+            float(rng.uniform(0, 1)),
+            float(rng.uniform(-0.2, 0)),
+            float(rng.uniform(-0.2, 0)),
+        )
+        assert sma_wire.wire_step(*args, k) == sma_wire.wire_step.py_func(*args, k)  # type: ignore[attr-defined]
+    hand_a, hand_b = SMAHand(batch=2), SMAHand(batch=2)
+    duty = rng.uniform(0.6, 1, (2, 8))
+    for hand, kernel in (
+        (hand_a, sma_hand._advance_kernel),
+        (hand_b, sma_hand._advance_kernel.py_func),  # type: ignore[attr-defined]
+    ):
+        state = [hand.wires.state, hand.angle_rad, hand.velocity_rad_s, hand.tension_n, hand.time_s]
+        kernel(
+            900,
+            duty,
+            np.full((2, 8), 22.0),
+            *state,
+            hand._joints,
+            hand._pair_pulled,
+            hand._tendon,
+            hand.wires.constants,
+        )
+    assert float(hand_a.angle_rad.max()) > 0.0  # the joints moved
+    for key, value in hand_a.get_state().items():
+        np.testing.assert_array_equal(value, hand_b.get_state()[key], err_msg=key)
+
+
+def test_arrays_handed_out_keep_their_values() -> None:
+    """A step replaces the state arrays rather than writing into them."""
+    hand = SMAHand()
+    first = hand.advance(1.0, 20.0, 200)
+    temp, xi = hand.wires.temperature_c, hand.wires.martensite_fraction
+    kept = (first.copy(), temp.copy(), xi.copy())
+    hand.advance(1.0, 20.0, 200)
+    assert not np.array_equal(hand.wires.temperature_c, temp)
+    for old, copy in zip((first, temp, xi), kept, strict=True):
+        np.testing.assert_array_equal(old, copy)

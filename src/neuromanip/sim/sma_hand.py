@@ -46,13 +46,22 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_wire import SMAWireBank, WireConfig
+from neuromanip.sim.jit import njit
+from neuromanip.sim.sma_wire import (
+    SMAWireBank,
+    WireConfig,
+    WireConstants,
+    check_duty,
+    check_temperature,
+    wire_update,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -199,6 +208,88 @@ class HandConfig:
         return np.array([per_joint[name.split(".")[1]] for name in JOINT_NAMES])
 
 
+class TendonConstants(NamedTuple):
+    """Constants of the hand's tendons and joints read by the kernel (plain numbers)."""
+
+    n_act: int  # actuators (the first n_act dynamic joints are the pulled ones)
+    substeps: int  # mechanical sub-steps per thermal step
+    dt_mech: float  # mechanical step (s)
+    length_m: float  # cold wire length L_M (m)
+    eps: float  # usable recovery strain ε_L (-)
+    e_m: float  # martensite modulus (Pa)
+    e_a: float  # austenite modulus (Pa)
+    area: float  # wire cross-section (m²)
+    stress_per_n: float  # 1e-6 / area: tension (N) to stress (MPa)
+    tendon_compliance: float  # 1/k_t (m/N)
+    rest_extension: float  # spring extension at rest (m)
+    arm: float  # moment arm r (m)
+    coupling: float  # distal-middle rubber k_c (N m/rad)
+
+
+@njit(cache=True)
+def tendon_tension(xi: float, pulled_rad: float, c: TendonConstants) -> float:
+    """Tendon tension (N) from a wire's martensite fraction and its pulled angle (module
+    notes: F = max(0, e)/c(ξ))."""
+    natural = c.length_m * (1.0 - c.eps * (1.0 - xi))
+    modulus = c.e_a + (c.e_m - c.e_a) * xi
+    compliance = natural / (modulus * c.area) + c.tendon_compliance
+    extension = c.rest_extension + (c.length_m - natural) - c.arm * pulled_rad
+    return max(extension, 0.0) / compliance
+
+
+@njit(cache=True)
+def _advance_kernel(
+    n_steps: int,
+    duty: FloatArray,
+    ambient_c: FloatArray,
+    wire: FloatArray,
+    theta: FloatArray,
+    omega: FloatArray,
+    tension: FloatArray,
+    time_s: FloatArray,
+    joints: FloatArray,
+    pair_pulled: NDArray[np.int64],
+    c: TendonConstants,
+    k: WireConstants,
+) -> None:
+    """``n_steps`` thermal steps of every hand, in place. ``duty``, ``ambient_c``,
+    ``tension``: (batch, n_act); ``wire``: the wire state matrix (rows
+    ``sma_wire.STATE_ROWS``, batch·n_act columns); ``theta``, ``omega``: (batch,
+    n_dyn); ``joints`` rows: stiffness diagonal, preload, inertia, damping divisor, lower
+    and upper limit (6, n_dyn)."""
+    batch, n_dyn = theta.shape
+    n_act = c.n_act
+    torque = np.empty(n_dyn)
+    for _ in range(n_steps):
+        for b in range(batch):
+            # 1. wires: heat balance and phase change under last step's tendon stress
+            for a in range(n_act):
+                i = b * n_act + a
+                wire_update(wire, i, duty[b, a], ambient_c[b, a], tension[b, a] * c.stress_per_n, k)
+            for _sub in range(c.substeps):
+                # 2. tendon tension from the wire's natural length and the joint angle
+                for a in range(n_act):
+                    tension[b, a] = tendon_tension(wire[1, b * n_act + a], theta[b, a], c)
+                # 3. torques: tendon, preloaded return rubber, distal-middle coupling rubber
+                for j in range(n_dyn):
+                    torque[j] = -theta[b, j] * joints[0, j] - joints[1, j]
+                for a in range(n_act):
+                    torque[a] += c.arm * tension[b, a]
+                for f in range(pair_pulled.size):
+                    dip = pair_pulled[f]
+                    pulled_dip = theta[b, dip]
+                    torque[dip] += c.coupling * theta[b, n_act + f]
+                    torque[n_act + f] += c.coupling * pulled_dip
+                # 4. semi-implicit Euler, damping implicit; hard inelastic stops at the limits
+                for j in range(n_dyn):
+                    w = (omega[b, j] + c.dt_mech * torque[j] / joints[2, j]) / joints[3, j]
+                    t_new = theta[b, j] + c.dt_mech * w
+                    clipped = min(max(t_new, joints[4, j]), joints[5, j])
+                    omega[b, j] = w * (1.0 if clipped == t_new else 0.0)
+                    theta[b, j] = clipped
+            time_s[b] = time_s[b] + k.dt
+
+
 class SMAHand:
     """``batch`` SMA hands stepped together (numpy, float64).
 
@@ -270,6 +361,25 @@ class SMAHand:
         cold_compliance = w.length_m / (self._e_m * self._area) + self._tendon_compliance
         self._rest_extension = rest_force * cold_compliance
         self._arm = cfg.moment_arm_m
+
+        self._tendon = TendonConstants(
+            n_act=n_act,
+            substeps=cfg.mech_substeps,
+            dt_mech=w.dt_s / cfg.mech_substeps,
+            length_m=self._length_m,
+            eps=self._eps,
+            e_m=self._e_m,
+            e_a=self._e_a,
+            area=self._area,
+            stress_per_n=1e-6 / self._area,
+            tendon_compliance=self._tendon_compliance,
+            rest_extension=self._rest_extension,
+            arm=self._arm,
+            coupling=float(k_c),
+        )
+        self._joints = np.stack(
+            [diag, self._preload, self._inertia, self._damp_div, self._lo, self._hi]
+        )
 
         self.wires = SMAWireBank(w, (batch, n_act), ambient_c=ambient_c)
         self.angle_rad = np.zeros((batch, n_dyn))
@@ -344,12 +454,13 @@ class SMAHand:
 
     # ------------------------------------------------------------------ dynamics
     def _tension(self, xi: FloatArray, pulled_rad: FloatArray) -> FloatArray:
-        """Tendon tension (N) from the wires' martensite fraction and the pulled angles."""
-        natural = self._length_m * (1.0 - self._eps * (1.0 - xi))
-        modulus = self._e_a + (self._e_m - self._e_a) * xi
-        compliance = natural / (modulus * self._area) + self._tendon_compliance
-        extension = self._rest_extension + (self._length_m - natural) - self._arm * pulled_rad
-        return np.maximum(extension, 0.0) / compliance
+        """Tendon tension (N) from the wires' martensite fraction and the pulled angles
+        (``tendon_tension`` per wire)."""
+        xi_b, theta_b = np.broadcast_arrays(np.asarray(xi, float), np.asarray(pulled_rad, float))
+        out = np.empty(xi_b.shape)
+        for idx in np.ndindex(xi_b.shape):
+            out[idx] = tendon_tension(float(xi_b[idx]), float(theta_b[idx]), self._tendon)
+        return out
 
     def reset(self, *, ambient_c: ArrayLike = 20.0, mask: NDArray[np.bool_] | None = None) -> None:
         """Put hands (all, or those in ``mask``) at the rest pose with cold wires at the
@@ -377,42 +488,54 @@ class SMAHand:
         ambient temperature (°C), a scalar or one per hand (batch,), may change at any step.
         Returns the pulled joints' angles (rad), (batch, n_actuators), a copy.
         """
-        amb = np.asarray(ambient_c, dtype=np.float64)
-        if amb.ndim == 1:
-            amb = amb[:, None]
-        # 1. wires: heat balance and phase change under last step's tendon stress
-        xi = self.wires.step(duty, amb, self.tension_n * (1e-6 / self._area))
-        n_act, cfg = self.n_actuators, self.config
-        dt = cfg.wire.dt_s / cfg.mech_substeps
-        theta, omega = self.angle_rad, self.velocity_rad_s
-        for _ in range(cfg.mech_substeps):
-            # 2. tendon tension from the wire's natural length and the joint angle
-            tension = self._tension(xi, theta[:, :n_act])
-            # 3. torques: tendon, preloaded return rubber, distal-middle coupling rubber
-            torque = -theta * self._diag_stiffness - self._preload
-            torque[:, :n_act] += self._arm * tension
-            if self._pair_pulled.size:
-                pulled_dip = theta[:, self._pair_pulled]
-                torque[:, self._pair_pulled] += self._coupling * theta[:, n_act:]
-                torque[:, n_act:] += self._coupling * pulled_dip
-            # 4. semi-implicit Euler, damping implicit; hard inelastic stops at the limits
-            omega = (omega + dt * torque / self._inertia) / self._damp_div
-            theta = theta + dt * omega
-            clipped = np.minimum(np.maximum(theta, self._lo), self._hi)
-            omega = omega * (clipped == theta)
-            theta = clipped
-        self.angle_rad, self.velocity_rad_s = theta, omega
-        self.tension_n = tension
-        self.time_s = self.time_s + cfg.wire.dt_s
-        return theta[:, :n_act].copy()
+        return self.advance(duty, ambient_c, 1)
 
     def advance(self, duty: ArrayLike, ambient_c: ArrayLike, n_steps: int) -> FloatArray:
-        """Hold ``duty`` and ``ambient_c`` for ``n_steps`` steps; return the pulled angles."""
-        if n_steps < 1:
-            raise UserError(f"n_steps={n_steps!r} must be at least 1")
-        for _ in range(n_steps):
-            angles = self.step(duty, ambient_c)
-        return angles
+        """Hold ``duty`` and ``ambient_c`` (as in ``step``) for ``n_steps`` steps; return the
+        pulled angles (rad), (batch, n_actuators).
+
+        Each step: 1. the wires' heat balance and phase change under the last step's tendon
+        stress (``sma_wire.wire_step``), then ``mech_substeps`` times 2. the tendon tension,
+        3. the torques of tendon, return rubber and coupling rubber, 4. semi-implicit Euler
+        with implicit damping and hard stops (``_advance_kernel``, compiled by numba).
+        """
+        if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
+            raise UserError(f"n_steps={n_steps!r} must be an integer of at least 1")
+        n_steps = int(n_steps)
+        shape = self.wires.shape
+        duty_arr = np.asarray(check_duty(duty), dtype=np.float64)
+        amb = np.asarray(check_temperature("ambient_c", ambient_c), dtype=np.float64)
+        if amb.ndim == 1:
+            amb = amb[:, None]
+        try:
+            duty_arr = np.ascontiguousarray(np.broadcast_to(duty_arr, shape))
+            amb = np.ascontiguousarray(np.broadcast_to(amb, shape))
+        except ValueError:
+            raise UserError(
+                f"duty {duty_arr.shape} and ambient_c {amb.shape} must broadcast to "
+                f"(batch, n_actuators) = {shape}"
+            ) from None
+        wire = self.wires.state.copy()  # arrays handed out before keep their values
+        theta, omega = self.angle_rad.copy(), self.velocity_rad_s.copy()
+        tension, time_s = self.tension_n.copy(), self.time_s.copy()
+        _advance_kernel(
+            n_steps,
+            duty_arr,
+            amb,
+            wire,
+            theta,
+            omega,
+            tension,
+            time_s,
+            self._joints,
+            self._pair_pulled,
+            self._tendon,
+            self.wires.constants,
+        )
+        self.wires.state = wire
+        self.angle_rad, self.velocity_rad_s = theta, omega
+        self.tension_n, self.time_s = tension, time_s
+        return theta[:, : self.n_actuators].copy()
 
     def get_state(self) -> dict[str, FloatArray]:
         """A copy of the complete state (arrays only: fits a safetensors checkpoint)."""

@@ -73,6 +73,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.config import check_choice, check_range, knob, with_overrides
 from neuromanip.errors import UserError
+from neuromanip.sim.jit import njit
 
 FloatArray = NDArray[np.float64]
 
@@ -334,13 +335,286 @@ def check_temperature(name: str, value: ArrayLike) -> FloatArray | float:
     )
 
 
+class WireConstants(NamedTuple):
+    """The step's constants of one wire configuration (plain floats: the JIT kernels read
+    them as a tuple)."""
+
+    dt: float  # integration step (s)
+    heat_cap: float  # m c_p (J/K)
+    latent: float  # m Δh (J)
+    conductance: float  # h A_s (W/K)
+    v2: float  # supply voltage squared (V²)
+    r_hot: float  # austenite resistance (Ω)
+    r_hot_drop: float  # R_A (1 − R_M/R_A) (Ω)
+    inv_ca: float  # 1/C_A (C/MPa)
+    inv_cm: float  # 1/C_M (C/MPa)
+    as_ref: float  # A_s − σ_ref/C_A (C): the band start with the reference-stress shift
+    mf_ref: float  # M_f − σ_ref/C_M (C)
+    inv_band_a: float  # 1/(A_f − A_s) (1/K)
+    inv_band_m: float  # 1/(M_s − M_f) (1/K)
+    dg_scale: float  # −π/(2 (A_f − A_s))
+    dh_scale: float  # π/(2 (M_s − M_f))
+
+
+def wire_constants(cfg: WireConfig) -> WireConstants:
+    """The ``WireConstants`` of ``cfg``."""
+    band_a = cfg.austenite_finish_c - cfg.austenite_start_c
+    band_m = cfg.martensite_start_c - cfg.martensite_finish_c
+    r_hot = cfg.resistance_austenite_ohm
+    inv_ca = 1.0 / cfg.stress_coeff_austenite_mpa_per_c
+    inv_cm = 1.0 / cfg.stress_coeff_martensite_mpa_per_c
+    return WireConstants(
+        dt=cfg.dt_s,
+        heat_cap=cfg.heat_capacity_j_k,
+        latent=cfg.latent_heat_j,
+        conductance=cfg.conductance_w_k,
+        v2=cfg.voltage_v**2,
+        r_hot=r_hot,
+        r_hot_drop=r_hot * (1.0 - cfg.martensite_resistance_ratio),
+        inv_ca=inv_ca,
+        inv_cm=inv_cm,
+        as_ref=cfg.austenite_start_c
+        - cfg.reference_stress_mpa / cfg.stress_coeff_austenite_mpa_per_c,
+        mf_ref=cfg.martensite_finish_c
+        - cfg.reference_stress_mpa / cfg.stress_coeff_martensite_mpa_per_c,
+        inv_band_a=1.0 / band_a,
+        inv_band_m=1.0 / band_m,
+        dg_scale=-0.5 * math.pi / band_a,
+        dh_scale=0.5 * math.pi / band_m,
+    )
+
+
+# ---------------------------------------------------------------------- the numeric core
+# Scalar functions of one wire, compiled by numba (one code path for single wires, banks
+# and the hand's fused 1 kHz loop); without numba they run as plain Python, same results.
+
+
+@njit(cache=True)
+def major_heating(temp_c: float, stress: float, k: WireConstants) -> tuple[float, float]:
+    """g_A = (1 + cos πu)/2 and dg_A/dT on the stress-shifted heating band."""
+    # u = (T_eff − A_s)/(A_f − A_s), T_eff = T − (σ − σ_ref)/C_A, clipped to [0, 1]
+    u = (temp_c - stress * k.inv_ca - k.as_ref) * k.inv_band_a
+    c = math.cos(math.pi * min(max(u, 0.0), 1.0))
+    return 0.5 + 0.5 * c, k.dg_scale * math.sqrt(max(1.0 - c * c, 0.0))
+
+
+@njit(cache=True)
+def major_cooling(temp_c: float, stress: float, k: WireConstants) -> tuple[float, float]:
+    """h_M = (1 − cos πu)/2 (austenite fraction of the major cooling curve) and dh_M/dT."""
+    # u = (T_eff − M_f)/(M_s − M_f), T_eff = T − (σ − σ_ref)/C_M, clipped to [0, 1]
+    u = (temp_c - stress * k.inv_cm - k.mf_ref) * k.inv_band_m
+    c = math.cos(math.pi * min(max(u, 0.0), 1.0))
+    return 0.5 - 0.5 * c, k.dh_scale * math.sqrt(max(1.0 - c * c, 0.0))
+
+
+@njit(cache=True)
+def hysteresis_rule(
+    temp_c: float,
+    stress: float,
+    xi: float,
+    heat_scale: float,
+    heat_xi: float,
+    cool_scale: float,
+    cool_xi: float,
+    k: WireConstants,
+) -> tuple[float, float, float, float, float]:
+    """ξ reached at ``temp_c`` from ``xi`` on the branches through the anchors; returns
+    (ξ_new, g_A, dg_A/dT, h_M, dh_M/dT) at ``temp_c``."""
+    g, dg = major_heating(temp_c, stress, k)
+    h, dh = major_cooling(temp_c, stress, k)
+    # heating branch through its anchor, capped at the anchor's ξ; ξ only falls on it
+    xi_heat = min(xi, min(heat_xi, heat_scale * g))
+    # cooling branch through its anchor (austenite fraction capped at the anchor's,
+    # 1 − ξ = min(1 − ξ_anchor, cool_scale · h_M)); ξ only rises on it
+    xi_cool = max(xi, max(cool_xi, 1.0 - cool_scale * h))
+    return (xi_heat if xi_heat < xi else xi_cool), g, dg, h, dh
+
+
+@njit(cache=True)
+def wire_step(
+    duty: float,
+    ambient_c: float,
+    stress: float,
+    temp: float,
+    xi: float,
+    heat_scale: float,
+    heat_xi: float,
+    cool_scale: float,
+    cool_xi: float,
+    slope_heat: float,
+    slope_cool: float,
+    k: WireConstants,
+) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """One ``dt`` of one wire (module notes, "Integration"). Returns the new (T, ξ,
+    heat_scale, heat_xi, cool_scale, cool_xi, slope_heat, slope_cool) and the power (W)."""
+    dt = k.dt
+    # Joule heating from the PWM duty: P = D V² / R(ξ)
+    power = duty * k.v2 / (k.r_hot - k.r_hot_drop * xi)
+    # net heat flow: Joule heating minus convection to the (possibly changing) ambient
+    q = power - k.conductance * (temp - ambient_c)
+    # predictor: apparent heat capacity m c_p + m Δh |dξ/dT| of the branch being followed
+    slope = slope_heat if q > 0.0 else slope_cool
+    t_pred = temp + q * dt / (k.heat_cap - k.latent * slope)
+    # hysteresis rule at the predicted temperature
+    xi_rule, g, dg, h, dh = hysteresis_rule(
+        t_pred, stress, xi, heat_scale, heat_xi, cool_scale, cool_xi, k
+    )
+    # (changes below 1e-12 are rounding, not a transformation: they leave the anchors)
+    heated = xi_rule < xi - _EVENT
+    cooled = xi_rule > xi + _EVENT
+    # one Newton step on the implicit heat balance C (T' − T) − m Δh (ξ(T') − ξ) = Q dt,
+    # along the branch that moved (slope dξ/dT ≤ 0 at T*), then ξ on that tangent
+    moved_slope = heat_scale * dg if heated else (-cool_scale * dh if cooled else 0.0)
+    residual = k.heat_cap * (t_pred - temp) - k.latent * (xi_rule - xi) - q * dt
+    t_newton = t_pred - residual / (k.heat_cap - k.latent * moved_slope)
+    xi_tangent = xi_rule + moved_slope * (t_newton - t_pred)
+    xi_new = xi
+    if heated:
+        xi_new = min(max(xi_tangent, 0.0), xi)
+    elif cooled:
+        xi_new = min(max(xi_tangent, xi), 1.0)
+    # corrector: the latent heat of the ξ actually reached (M → A absorbs it), so the
+    # energy balance is exact
+    temp_new = temp + (q * dt + k.latent * (xi_new - xi)) / k.heat_cap
+    # anchors: a moving branch re-anchors the opposite one at the current point
+    if heated:
+        cool_scale = (1.0 - xi_new) / max(h, _TINY)
+        cool_xi = xi_new
+    if cooled:
+        heat_scale = xi_new / max(g, _TINY)
+        heat_xi = xi_new
+    # branch slopes dξ/dT (≤ 0) for the next predictor; zero where off the branch
+    slope_heat = heat_scale * dg if heat_scale * g >= xi_new - _EVENT else 0.0
+    slope_cool = -cool_scale * dh if 1.0 - cool_scale * h <= xi_new + _EVENT else 0.0
+    return (
+        temp_new,
+        xi_new,
+        heat_scale,
+        heat_xi,
+        cool_scale,
+        cool_xi,
+        slope_heat,
+        slope_cool,
+        power,
+    )
+
+
+#: rows of the wire state matrix (n_rows, n_wires) that the kernels update in place
+STATE_ROWS: tuple[str, ...] = (
+    "temperature_c",
+    "martensite_fraction",
+    "heat_scale",
+    "heat_xi",
+    "cool_scale",
+    "cool_xi",
+    "slope_heat",
+    "slope_cool",
+    "energy_j",
+    "power_w",
+    "stress_mpa",
+)
+
+
+@njit(cache=True)
+def wire_update(
+    state: FloatArray, i: int, duty: float, ambient_c: float, stress: float, k: WireConstants
+) -> None:
+    """``wire_step`` of wire ``i`` of the state matrix (rows ``STATE_ROWS``), in place."""
+    r = wire_step(
+        duty,
+        ambient_c,
+        stress,
+        state[0, i],
+        state[1, i],
+        state[2, i],
+        state[3, i],
+        state[4, i],
+        state[5, i],
+        state[6, i],
+        state[7, i],
+        k,
+    )
+    for j in range(8):
+        state[j, i] = r[j]
+    state[8, i] = state[8, i] + r[8] * k.dt  # energy drawn (J)
+    state[9, i] = r[8]  # power of the step (W)
+    state[10, i] = stress
+
+
+@njit(cache=True)
+def _bank_step(
+    duty: FloatArray, ambient_c: FloatArray, stress: FloatArray, state: FloatArray, k: WireConstants
+) -> None:
+    """``wire_update`` of every wire (flat inputs), in place."""
+    for i in range(duty.size):
+        wire_update(state, i, duty[i], ambient_c[i], stress[i], k)
+
+
+@njit(cache=True)
+def _bank_rule(
+    temp: FloatArray, stress: FloatArray, xi: FloatArray, anchors: FloatArray, k: WireConstants
+) -> FloatArray:
+    """``hysteresis_rule`` for every wire (flat inputs; ``anchors`` rows heat_scale,
+    heat_xi, cool_scale, cool_xi); returns rows ξ_new, g, dg, h, dh."""
+    n = temp.size
+    out = np.empty((5, n))
+    for i in range(n):
+        r = hysteresis_rule(
+            temp[i], stress[i], xi[i], anchors[0, i], anchors[1, i], anchors[2, i], anchors[3, i], k
+        )
+        for j in range(5):
+            out[j, i] = r[j]
+    return out
+
+
+def _flat(value: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
+    """``value`` broadcast to ``shape``, as a contiguous flat float64 array."""
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(value, dtype=np.float64), shape)).ravel()
+
+
+class _StateRow:
+    """One row of ``SMAWireBank``'s state matrix, seen as an array of the bank's shape.
+
+    Reading gives a view (in-place writes reach the state); assigning replaces the matrix
+    by an updated copy, as every step does, so arrays handed out earlier keep their values.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.row = STATE_ROWS.index(name)
+
+    def __get__(self, bank: SMAWireBank, owner: type | None = None) -> FloatArray:
+        return bank.state[self.row].reshape(bank.shape)
+
+    def __set__(self, bank: SMAWireBank, value: ArrayLike) -> None:
+        state = bank.state.copy()
+        state[self.row] = np.broadcast_to(np.asarray(value, dtype=np.float64), bank.shape).ravel()
+        bank.state = state
+
+
 class SMAWireBank:
-    """Identical SMA wires of any array ``shape``, stepped together (numpy, float64).
+    """Identical SMA wires of any array ``shape``, stepped together (float64; the numeric
+    core is ``wire_step``, compiled by numba).
 
     State per wire: ``temperature_c`` (°C), ``martensite_fraction`` ξ (0–1), the anchors of
     the two hysteresis branches, the stress used in the last step (MPa), the electrical
-    power of the last step (W) and the energy drawn since reset (J).
+    power of the last step (W) and the energy drawn since reset (J); all rows of one
+    matrix ``state`` (``STATE_ROWS`` × wires) that the kernels advance.
     """
+
+    temperature_c = _StateRow("temperature_c")
+    martensite_fraction = _StateRow("martensite_fraction")
+    stress_mpa = _StateRow("stress_mpa")
+    power_w = _StateRow("power_w")
+    energy_j = _StateRow("energy_j")
+    # Heating branch: ξ = min(ξ, heat_xi, heat_scale · g_A(T_eff)); heat_xi = anchor ξ.
+    _heat_scale = _StateRow("heat_scale")
+    _heat_xi = _StateRow("heat_xi")
+    # Cooling branch: ξ = max(ξ, cool_xi, 1 − cool_scale · h_M(T_eff)); cool_xi = anchor.
+    _cool_scale = _StateRow("cool_scale")
+    _cool_xi = _StateRow("cool_xi")
+    # Branch slopes dξ/dT of the last rule evaluation, for the predictor's heat capacity.
+    _slope_heat = _StateRow("slope_heat")
+    _slope_cool = _StateRow("slope_cool")
 
     def __init__(
         self,
@@ -351,94 +625,29 @@ class SMAWireBank:
     ) -> None:
         self.config = config if config is not None else WireConfig()
         self.shape: tuple[int, ...] = (shape,) if isinstance(shape, int) else tuple(shape)
-        cfg = self.config
-        # Constants of the step, computed once.
-        self._dt = cfg.dt_s
-        self._heat_cap = cfg.heat_capacity_j_k
-        self._latent = cfg.latent_heat_j
-        self._conductance = cfg.conductance_w_k
-        self._v2 = cfg.voltage_v**2
-        self._r_hot = cfg.resistance_austenite_ohm
-        self._r_drop = 1.0 - cfg.martensite_resistance_ratio
-        self._r_hot_drop = self._r_hot * self._r_drop
-        self._as, self._af = cfg.austenite_start_c, cfg.austenite_finish_c
-        self._mf, self._ms = cfg.martensite_finish_c, cfg.martensite_start_c
-        self._ca = cfg.stress_coeff_austenite_mpa_per_c
-        self._cm = cfg.stress_coeff_martensite_mpa_per_c
-        self._sigma_ref = cfg.reference_stress_mpa
-        band_a = cfg.austenite_finish_c - cfg.austenite_start_c
-        band_m = cfg.martensite_start_c - cfg.martensite_finish_c
-        self._inv_band_a, self._inv_band_m = 1.0 / band_a, 1.0 / band_m
-        self._inv_ca, self._inv_cm = 1.0 / self._ca, 1.0 / self._cm
-        # band starts with the reference-stress shift folded in: A_s − σ_ref/C_A, M_f − σ_ref/C_M
-        self._as_ref = self._as - self._sigma_ref / self._ca
-        self._mf_ref = self._mf - self._sigma_ref / self._cm
-        self._dg_scale = -0.5 * np.pi / band_a
-        self._dh_scale = 0.5 * np.pi / band_m
-        self.temperature_c = np.zeros(self.shape)
-        self.martensite_fraction = np.ones(self.shape)
-        self.stress_mpa = np.zeros(self.shape)
-        self.power_w = np.zeros(self.shape)
-        self.energy_j = np.zeros(self.shape)
-        # Heating branch: ξ = min(ξ, heat_xi, heat_scale · g_A(T_eff)); heat_xi = anchor ξ.
-        self._heat_scale = np.ones(self.shape)
-        self._heat_xi = np.ones(self.shape)
-        # Cooling branch: ξ = max(ξ, cool_xi, 1 − cool_scale · h_M(T_eff)); cool_xi = anchor.
-        self._cool_scale = np.zeros(self.shape)
-        self._cool_xi = np.ones(self.shape)
-        # Branch values of the last rule evaluation, for the predictor's heat capacity.
-        self._slope_heat = np.zeros(self.shape)
-        self._slope_cool = np.zeros(self.shape)
+        self.constants = wire_constants(self.config)
+        self._sigma_ref = self.config.reference_stress_mpa
+        n = int(np.prod(self.shape))
+        self.state = np.zeros((len(STATE_ROWS), n))
+        self.state[STATE_ROWS.index("martensite_fraction")] = 1.0
         self.reset(ambient_c=ambient_c)
 
     # ------------------------------------------------------------------ phase rule
-    def _major_heating(self, temp_c: FloatArray, stress: FloatArray) -> tuple[FloatArray, ...]:
-        """g_A = (1 + cos πu)/2 and dg_A/dT on the stress-shifted heating band."""
-        # u = (T_eff − A_s)/(A_f − A_s), T_eff = T − (σ − σ_ref)/C_A, clipped to [0, 1]
-        u = (temp_c - stress * self._inv_ca - self._as_ref) * self._inv_band_a
-        c = np.cos(np.pi * np.minimum(np.maximum(u, 0.0), 1.0))
-        g = 0.5 + 0.5 * c
-        dg = self._dg_scale * np.sqrt(np.maximum(1.0 - c * c, 0.0))
-        return g, dg
-
-    def _major_cooling(self, temp_c: FloatArray, stress: FloatArray) -> tuple[FloatArray, ...]:
-        """h_M = (1 − cos πu)/2 (austenite fraction of the major cooling curve) and dh_M/dT."""
-        # u = (T_eff − M_f)/(M_s − M_f), T_eff = T − (σ − σ_ref)/C_M, clipped to [0, 1]
-        u = (temp_c - stress * self._inv_cm - self._mf_ref) * self._inv_band_m
-        c = np.cos(np.pi * np.minimum(np.maximum(u, 0.0), 1.0))
-        h = 0.5 - 0.5 * c
-        dh = self._dh_scale * np.sqrt(np.maximum(1.0 - c * c, 0.0))
-        return h, dh
-
-    def _set_anchors(
-        self, where: NDArray[np.bool_] | None, g: FloatArray, h: FloatArray, xi: FloatArray
-    ) -> None:
-        """Put both branch anchors at the current point (ξ, T) for the wires in ``where``."""
-        heat_scale = xi / np.maximum(g, _TINY)
-        cool_scale = (1.0 - xi) / np.maximum(h, _TINY)
-        if where is None:
-            self._heat_scale[...], self._heat_xi[...] = heat_scale, xi
-            self._cool_scale[...], self._cool_xi[...] = cool_scale, xi
-        else:
-            self._heat_scale[where], self._heat_xi[where] = heat_scale[where], xi[where]
-            self._cool_scale[where], self._cool_xi[where] = cool_scale[where], xi[where]
-
     def phase_rule(
         self, temp_c: FloatArray, stress_mpa: FloatArray, xi: FloatArray
     ) -> tuple[FloatArray, ...]:
         """ξ reached at ``temp_c`` from the current ``xi`` and anchors (state unchanged).
 
-        Returns (ξ_new, g_A, dg_A/dT, h_M, dh_M/dT) at ``temp_c``.
+        Returns (ξ_new, g_A, dg_A/dT, h_M, dh_M/dT) at ``temp_c``, each of ``shape``.
         """
-        g, dg = self._major_heating(temp_c, stress_mpa)
-        h, dh = self._major_cooling(temp_c, stress_mpa)
-        # heating branch through its anchor, capped at the anchor's ξ; ξ only falls on it
-        xi_heat = np.minimum(xi, np.minimum(self._heat_xi, self._heat_scale * g))
-        # cooling branch through its anchor (austenite fraction capped at the anchor's,
-        # 1 − ξ = min(1 − ξ_anchor, cool_scale · h_M)); ξ only rises on it
-        xi_cool = np.maximum(xi, np.maximum(self._cool_xi, 1.0 - self._cool_scale * h))
-        xi_new = np.where(xi_heat < xi, xi_heat, xi_cool)
-        return xi_new, g, dg, h, dh
+        out = _bank_rule(
+            _flat(temp_c, self.shape),
+            _flat(stress_mpa, self.shape),
+            _flat(xi, self.shape),
+            self.state[2:6],  # heat_scale, heat_xi, cool_scale, cool_xi
+            self.constants,
+        )
+        return tuple(row.reshape(self.shape) for row in out)
 
     # ------------------------------------------------------------------ public API
     def reset(
@@ -465,9 +674,15 @@ class SMAWireBank:
         self.stress_mpa[sel] = sigma[sel]
         self.power_w[sel] = 0.0
         self.energy_j[sel] = 0.0
-        g, dg = self._major_heating(self.temperature_c, self.stress_mpa)
-        h, dh = self._major_cooling(self.temperature_c, self.stress_mpa)
-        self._set_anchors(sel, g, h, self.martensite_fraction)
+        _, g, dg, h, dh = self.phase_rule(
+            self.temperature_c, self.stress_mpa, self.martensite_fraction
+        )
+        # both branch anchors at the current point (ξ, T) of the selected wires
+        xi = self.martensite_fraction
+        self._heat_scale[sel] = (xi / np.maximum(g, _TINY))[sel]
+        self._cool_scale[sel] = ((1.0 - xi) / np.maximum(h, _TINY))[sel]
+        self._heat_xi[sel] = xi[sel]
+        self._cool_xi[sel] = xi[sel]
         self._slope_heat[sel] = (self._heat_scale * dg)[sel]
         self._slope_cool[sel] = (-self._cool_scale * dh)[sel]
 
@@ -486,7 +701,8 @@ class SMAWireBank:
     @property
     def resistance_ohm(self) -> FloatArray:
         """Electrical resistance of each wire in its present phase mixture (Ω)."""
-        return self._r_hot * (1.0 - self._r_drop * self.martensite_fraction)
+        k = self.constants
+        return k.r_hot - k.r_hot_drop * self.martensite_fraction
 
     def step(
         self,
@@ -502,59 +718,16 @@ class SMAWireBank:
         """
         duty_arr = check_duty(duty)
         amb = check_temperature("ambient_c", ambient_c)
-        if stress_mpa is None:
-            sigma = np.full(self.shape, self._sigma_ref)
-        else:
-            sigma = np.asarray(stress_mpa, dtype=np.float64)
-            if sigma.shape != self.shape:
-                sigma = np.broadcast_to(sigma, self.shape).copy()
-        temp, xi, dt = self.temperature_c, self.martensite_fraction, self._dt
-        # Joule heating from the PWM duty: P = D V² / R(ξ)
-        power = duty_arr * self._v2 / (self._r_hot - self._r_hot_drop * xi)
-        # net heat flow: Joule heating minus convection to the (possibly changing) ambient
-        q = power - self._conductance * (temp - amb)
-        # predictor: apparent heat capacity m c_p + m Δh |dξ/dT| of the branch being followed
-        slope = np.where(q > 0.0, self._slope_heat, self._slope_cool)
-        t_pred = temp + q * dt / (self._heat_cap - self._latent * slope)
-        # hysteresis rule at the predicted temperature
-        xi_rule, g, dg, h, dh = self.phase_rule(t_pred, sigma, xi)
-        # (changes below 1e-12 are rounding, not a transformation: they leave the anchors)
-        heated = xi_rule < xi - _EVENT
-        cooled = xi_rule > xi + _EVENT
-        # one Newton step on the implicit heat balance C (T' − T) − m Δh (ξ(T') − ξ) = Q dt,
-        # along the branch that moved (slope dξ/dT ≤ 0 at T*), then ξ on that tangent
-        moved_slope = np.where(
-            heated, self._heat_scale * dg, np.where(cooled, -self._cool_scale * dh, 0.0)
+        sigma = self._sigma_ref if stress_mpa is None else stress_mpa
+        state = self.state.copy()  # arrays handed out before keep their values
+        _bank_step(
+            _flat(duty_arr, self.shape),
+            _flat(amb, self.shape),
+            _flat(sigma, self.shape),
+            state,
+            self.constants,
         )
-        residual = self._heat_cap * (t_pred - temp) - self._latent * (xi_rule - xi) - q * dt
-        t_newton = t_pred - residual / (self._heat_cap - self._latent * moved_slope)
-        xi_tangent = xi_rule + moved_slope * (t_newton - t_pred)
-        xi_new = np.where(
-            heated,
-            np.minimum(np.maximum(xi_tangent, 0.0), xi),
-            np.where(cooled, np.minimum(np.maximum(xi_tangent, xi), 1.0), xi),
-        )
-        # corrector: the latent heat of the ξ actually reached (M → A absorbs it), so the
-        # energy balance is exact
-        self.temperature_c = temp + (q * dt + self._latent * (xi_new - xi)) / self._heat_cap
-        # anchors: a moving branch re-anchors the opposite one at the current point
-        if heated.any():
-            self._cool_scale = np.where(
-                heated, (1.0 - xi_new) / np.maximum(h, _TINY), self._cool_scale
-            )
-            self._cool_xi = np.where(heated, xi_new, self._cool_xi)
-        if cooled.any():
-            self._heat_scale = np.where(cooled, xi_new / np.maximum(g, _TINY), self._heat_scale)
-            self._heat_xi = np.where(cooled, xi_new, self._heat_xi)
-        # branch slopes dξ/dT (≤ 0) for the next predictor; zero where off the branch
-        on_heat = self._heat_scale * g >= xi_new - _EVENT
-        on_cool = 1.0 - self._cool_scale * h <= xi_new + _EVENT
-        self._slope_heat = np.where(on_heat, self._heat_scale * dg, 0.0)
-        self._slope_cool = np.where(on_cool, -self._cool_scale * dh, 0.0)
-        self.martensite_fraction = xi_new
-        self.stress_mpa = sigma
-        self.power_w = power
-        self.energy_j = self.energy_j + power * dt
+        self.state = state
         return self.martensite_fraction
 
     def get_state(self) -> dict[str, FloatArray]:
