@@ -14,7 +14,7 @@ from neuromanip.cli import app
 from neuromanip.executors import LocalExecutor, RayExecutor, make_executor
 from neuromanip.runs import load_checkpoint
 from neuromanip.studies import reach_part
-from neuromanip.studies.reproduce import reproduce
+from neuromanip.studies.reproduce import PARTS, parse_only, reproduce
 
 CHROMIUM = shutil.which("chromium")
 FLAGS = [
@@ -38,19 +38,35 @@ def smoke_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+SMOKE_PARTS = parse_only(None, "smoke")
+
+
+def figure_count(out: Path) -> int:
+    """Figures the parts' saved reports list (each must be embedded in the page)."""
+    saved = [json.loads((out / n / "part.json").read_text()) for n in SMOKE_PARTS]
+    return sum(len(s["report"]["figures"]) for s in saved)
+
+
+def test_every_part_has_a_smoke_scale() -> None:
+    assert list(PARTS) == SMOKE_PARTS
+
+
 def test_report_and_merged_results_are_written(smoke_run: Path) -> None:
     page = (smoke_run / "report.html").read_text()
-    assert "<section id='reach'>" in page and "<section id='software'>" in page
-    assert page.count("data:image/png;base64,") == 2  # one learning curve per arm
+    for name in [*SMOKE_PARTS, "software"]:
+        assert f"<section id='{name}'>" in page
+    assert figure_count(smoke_run) >= 2 * len(SMOKE_PARTS)  # every part shows figures
+    assert page.count("data:image/png;base64,") == figure_count(smoke_run)
     assert "http://" not in page and "https://" not in page  # self-contained
     merged = json.loads((smoke_run / "results.json").read_text())
     assert {"reach_n2_validated_fraction", "reach_n3_wall_s", "total_wall_s"} <= set(merged)
+    assert {f"{name}_wall_s" for name in SMOKE_PARTS} <= set(merged)
 
 
 def test_rerun_reuses_the_finished_part(smoke_run: Path) -> None:
     log: list[str] = []
-    reproduce(smoke_run, scale="smoke", only="reach", executor=LocalExecutor(1), log=log.append)
-    assert "reach: reused finished part" in log
+    reproduce(smoke_run, scale="smoke", only=None, executor=LocalExecutor(1), log=log.append)
+    assert [f"{name}: reused finished part" for name in SMOKE_PARTS] == log[1:]
 
 
 def test_bad_options_are_one_line(tmp_path: Path) -> None:
@@ -74,8 +90,9 @@ def test_report_renders_in_headless_chromium(smoke_run: Path, tmp_path: Path) ->
         text=True,
         timeout=120,
     ).stdout
-    assert 'data-images-ok="yes"' in dom and 'data-images="2"' in dom
-    for section in ("reach", "software"):
+    assert 'data-images-ok="yes"' in dom
+    assert f'data-images="{figure_count(smoke_run)}"' in dom
+    for section in [*SMOKE_PARTS, "software"]:
         assert f'id="{section}"' in dom
     shot = tmp_path / "shot.png"
     subprocess.run(

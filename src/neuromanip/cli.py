@@ -190,17 +190,42 @@ def reproduce_cmd(
 ) -> None:
     """Run every study, write DIR/report.html and DIR/results.json (resumable)."""
     from rich.console import Console
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
     from rich.table import Table
 
     from neuromanip.executors import make_executor
     from neuromanip.studies.reproduce import reproduce
 
     console = Console()
+    bars = Progress(
+        SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(), console=console
+    )
+    tasks: dict[str, Any] = {}
+
+    def progress(name: str, state: str) -> None:
+        if name not in tasks:
+            tasks[name] = bars.add_task(f"{name}: {state}", total=1, start=False)
+            return
+        bars.update(tasks[name], description=f"{name}: {state}")
+        if state == "running":
+            bars.start_task(tasks[name])
+        elif state in ("done", "reused"):
+            bars.start_task(tasks[name])
+            bars.update(tasks[name], completed=1)
+            bars.stop_task(tasks[name])
+
     with user_errors():
         pool = make_executor(executor, address=address, workers=workers)
         try:
-            with console.status("reproducing…"):
-                done = reproduce(out, scale=scale, only=only, executor=pool, log=console.log)
+            with bars:
+                done = reproduce(
+                    out,
+                    scale=scale,
+                    only=only,
+                    executor=pool,
+                    log=console.log,
+                    progress=progress,
+                )
         finally:
             pool.close()
     table = Table(title="ours vs paper")

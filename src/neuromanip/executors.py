@@ -7,7 +7,9 @@ torch thread), so both executors return identical results for the same pieces.
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, Literal
@@ -19,21 +21,45 @@ EXECUTORS: tuple[str, ...] = ("local", "ray")
 
 
 class LocalExecutor:
-    """Runs pieces in a pool of ``workers`` processes (in-process when ``workers`` is 1)."""
+    """Runs pieces in one pool of ``workers`` processes (in-process when ``workers`` is 1).
+
+    The pool lives as long as the executor, so several parts that call ``map`` at the same
+    time (from threads) share it and never run more than ``workers`` pieces at once: each
+    piece gets a core, which keeps the timings a part measures honest. Workers are started
+    with ``forkserver`` (never ``fork``): the caller may be running threads.
+    """
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or max(1, os.cpu_count() or 1)
+        self._pool: ProcessPoolExecutor | None = None
+        self._lock = threading.Lock()
+
+    @property
+    def slots(self) -> int:
+        """How many pieces can run at the same time."""
+        return self.workers
+
+    def _shared_pool(self) -> ProcessPoolExecutor:
+        with self._lock:
+            if self._pool is None:
+                context = multiprocessing.get_context("forkserver")
+                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+            return self._pool
 
     def map(self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]]) -> list[Any]:
         """``[fn(**p) for p in pieces]``, in parallel, results in input order."""
-        if self.workers == 1 or len(pieces) <= 1:
+        if self.workers == 1:
             return [fn(**p) for p in pieces]
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(pieces))) as pool:
-            futures = [pool.submit(fn, **p) for p in pieces]
-            return [f.result() for f in futures]
+        pool = self._shared_pool()
+        futures = [pool.submit(fn, **p) for p in pieces]
+        return [f.result() for f in futures]
 
     def close(self) -> None:
-        """Nothing to release."""
+        """Shut the worker processes down."""
+        with self._lock:
+            if self._pool is not None:
+                self._pool.shutdown()
+                self._pool = None
 
 
 class RayExecutor:
@@ -59,6 +85,11 @@ class RayExecutor:
             except (ConnectionError, RuntimeError, ValueError) as exc:
                 raise UserError(f"--address: cannot join Ray at {address!r} ({exc})") from None
             self._started = True
+
+    @property
+    def slots(self) -> int:
+        """How many pieces the Ray cluster can run at the same time (its CPUs)."""
+        return max(1, int(self._ray.cluster_resources().get("CPU", 1)))
 
     def map(self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]]) -> list[Any]:
         """``[fn(**p) for p in pieces]`` as Ray tasks, results in input order."""

@@ -6,7 +6,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-from neuromanip.errors import UserError
 from neuromanip.report import Figure, PartReport, Row, Verdict
 
 SEED_FILE = "000_e6037c9820938bc1.txt"
@@ -17,13 +16,31 @@ FIGURES = {
     "fig7_rpn_weights": "Figure 7: RPN merits of the 8 grasp actions over iterations.",
     "learners": "RPN vs contextual bandits (beyond the paper).",
 }
+# Single-core seconds on this project's 2-core reference machine.
+ESTIMATES_S = {"quick": 60.0, "paper": 1200.0, "smoke": 15.0}
+# seconds-long run through every code path (tests, smoke checks); not a result
+SMOKE: dict[str, Any] = {
+    "curl_repeats": 1,
+    "grasp_repeats": 1,
+    "slip_hidden_sweep": (6,),
+    "slip_seeds": 1,
+    "slip_max_epochs": 200,
+    "raw_epochs": 50,
+    "rpn_runs": 2,
+    "rpn_sweep_eta": (1.0,),
+    "rpn_sweep_beta": (1.0,),
+    "learner_iterations": 15,
+}
 
 
 def run_piece(out_dir: str, scale: str) -> dict[str, Any]:
     """Run (or resume) the grasp study at ``scale``; returns its results."""
     from neuromanip.studies.grasp import GraspStudy, GraspStudyConfig
 
-    config = GraspStudyConfig.full() if scale == "paper" else GraspStudyConfig()
+    if scale == "paper":
+        config = GraspStudyConfig.full()
+    else:
+        config = GraspStudyConfig(**(SMOKE if scale == "smoke" else {}))
     return GraspStudy(config, out_dir, resume=(Path(out_dir) / "config.json").exists()).run()
 
 
@@ -39,9 +56,7 @@ def _verdict(ours: float | None, paper: float, *, higher_is_better: bool, tol: f
 def run(out: Path, scale: str, executor: Any) -> PartReport:
     """The grasp study as one piece; rows of the paper's numbers beside ours."""
     start = time.perf_counter()
-    study_scale = "paper" if scale == "paper" else "quick"
-    if scale == "smoke":
-        raise UserError("--scale: the grasp part has no 'smoke' scale; use quick or paper")
+    study_scale = scale
     (r,) = executor.map(run_piece, [{"out_dir": str(out / "run"), "scale": study_scale}])
 
     def num(key: str) -> float | None:

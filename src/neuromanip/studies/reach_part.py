@@ -13,6 +13,9 @@ from neuromanip.sim.planar_arm import ArmConfig
 SEED_FILE = "001_c794cfec99105def.txt"
 TITLE = "Feldotto et al. 2022 — reaching study I: DQN to the validation test"
 
+# Single-core seconds on this project's 2-core reference machine (three arms).
+ESTIMATES_S = {"quick": 460.0, "paper": 20 * 3 * 250.0, "smoke": 10.0}
+
 SCALES: dict[str, dict[str, Any]] = {
     "quick": {"joints": (2, 3, 4), "width": 48, "networks": 1, "transfer_episodes": 100},
     "paper": {"joints": (2, 3, 4), "width": 48, "networks": 20, "transfer_episodes": 300},
