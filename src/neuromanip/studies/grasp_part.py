@@ -6,7 +6,8 @@ import time
 from pathlib import Path
 from typing import Any
 
-from neuromanip.report import Figure, PartReport, Row, Verdict
+from neuromanip.report import PartReport
+from neuromanip.studies.part_kit import Claim, StudyPart
 
 SEED_FILE = "000_e6037c9820938bc1.txt"
 TITLE = "Matsuoka 1995 — grasp learning: hardness, slip and grasp choice"
@@ -44,74 +45,65 @@ def run_piece(out_dir: str, scale: str) -> dict[str, Any]:
     return GraspStudy(config, out_dir, resume=(Path(out_dir) / "config.json").exists()).run()
 
 
-def _verdict(ours: float | None, paper: float, *, higher_is_better: bool, tol: float) -> Verdict:
-    if ours is None:
-        return "n/a"
-    if abs(ours - paper) <= tol:
-        return "meets"
-    better = ours > paper if higher_is_better else ours < paper
-    return "beats" if better else "misses"
+PART = StudyPart(
+    name="grasp",
+    title=TITLE,
+    seed=SEED_FILE,
+    claims=(
+        Claim(
+            "slip_mean_output_with_slip",
+            "slip network: mean output with slip",
+            "0.9863",
+            0.9863,
+            "near",
+            tol=0.01,
+        ),
+        Claim(
+            "slip_mean_output_without_slip",
+            "slip network: mean output without slip",
+            "0.0003",
+            0.0003,
+            "near",
+            tol=0.01,
+            higher_is_better=False,
+        ),
+        Claim("slip_accuracy", "slip detection accuracy", "not stated"),
+        Claim(
+            "optimal_grasp_rate_after_15",
+            "optimal (least-force, holding) grasp chosen after 15 iterations",
+            "0.975",
+            0.975,
+            "near",
+        ),
+        Claim(
+            "new_object_experiments",
+            "new object: experiments to relearn",
+            "≈ 10",
+            10,
+            "at_most",
+            fmt="{:.0f}",
+        ),
+        Claim(
+            "new_object_retrain_s",
+            "new object: retraining time",
+            "< 60 s",
+            60.0,
+            "at_most",
+            fmt="{:.2f} s",
+        ),
+    ),
+    captions=FIGURES,
+)
 
 
 def run(out: Path, scale: str, executor: Any) -> PartReport:
     """The grasp study as one piece; rows of the paper's numbers beside ours."""
     start = time.perf_counter()
-    study_scale = scale
-    (r,) = executor.map(run_piece, [{"out_dir": str(out / "run"), "scale": study_scale}])
-
-    def num(key: str) -> float | None:
-        value = r.get(key)
-        return float(value) if isinstance(value, int | float) else None
-
-    rows = [
-        Row(
-            "slip network: mean output with slip",
-            "0.9863",
-            f"{num('slip_mean_output_with_slip'):.3f}",
-            _verdict(num("slip_mean_output_with_slip"), 0.9863, higher_is_better=True, tol=0.01),
-        ),
-        Row(
-            "slip network: mean output without slip",
-            "0.0003",
-            f"{num('slip_mean_output_without_slip'):.3f}",
-            _verdict(
-                num("slip_mean_output_without_slip"), 0.0003, higher_is_better=False, tol=0.01
-            ),
-        ),
-        Row("slip detection accuracy", "not stated", f"{num('slip_accuracy'):.3f}"),
-        Row(
-            "optimal (least-force, holding) grasp chosen after 15 iterations",
-            "0.975",
-            f"{num('optimal_grasp_rate_after_15'):.3f}",
-            _verdict(num("optimal_grasp_rate_after_15"), 0.975, higher_is_better=True, tol=0.0),
-        ),
-        Row(
-            "new object: experiments to relearn",
-            "≈ 10",
-            f"{num('new_object_experiments'):.0f}",
-            "meets" if (num("new_object_experiments") or 99) <= 10 else "misses",
-        ),
-        Row(
-            "new object: retraining time",
-            "< 60 s",
-            f"{num('new_object_retrain_s'):.2f} s",
-            "meets" if (num("new_object_retrain_s") or 1e9) < 60 else "misses",
-        ),
-    ]
-    figures = [
-        Figure(out / "run" / "figures" / f"{stem}.png", caption)
-        for stem, caption in FIGURES.items()
-        if (out / "run" / "figures" / f"{stem}.png").exists()
-    ]
-    flat = {f"grasp_{k}": v for k, v in r.items() if isinstance(v, int | float | bool)}
-    return PartReport(
-        name="grasp",
-        title=TITLE,
-        seed=SEED_FILE,
-        sample_sizes=f"grasp study at its {study_scale} scale (see the run's config.json)",
+    (r,) = executor.map(run_piece, [{"out_dir": str(out / "run"), "scale": scale}])
+    return PART.report(
+        r,
+        out / "run" / "figures",
         wall_s=time.perf_counter() - start,
-        rows=rows,
-        figures=figures,
-        config={"scale": study_scale},
-        results=flat,
+        sample_sizes=f"grasp study at its {scale} scale (see the run's config.json)",
+        config={"scale": scale},
     )

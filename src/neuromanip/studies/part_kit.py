@@ -1,0 +1,126 @@
+"""What the ``neuromanip reproduce`` parts share: the paper's claims as data, the marks.
+
+A part that runs one study folder declares its claims (results key, the paper's value,
+how to compare) and its figures, and ``study_report`` turns a finished run into the
+part's ``PartReport``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+from neuromanip.report import Figure, PartReport, Row, Verdict
+
+Rule = Literal["near", "higher", "lower", "at_most", "at_least", "info"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    """One row of a part's ours-vs-paper table.
+
+    ``rule`` says how ``results[key]`` is marked against ``target``: ``near`` (within
+    ``tol``, else beats/misses by ``higher_is_better``), ``higher``/``lower`` (meets within
+    ``tol``, beats beyond it in the good direction), ``at_most``/``at_least`` (a goal: meets
+    or misses), ``info`` (no mark).
+    """
+
+    key: str
+    quantity: str
+    paper: str
+    target: float | None = None
+    rule: Rule = "info"
+    tol: float = 0.0
+    fmt: str = "{:.3f}"
+    higher_is_better: bool = True
+
+
+def number(results: dict[str, Any], key: str) -> float | None:
+    """``results[key]`` as a float, or None when it is absent, not a number or NaN."""
+    value = results.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return None if math.isnan(value) else float(value)
+
+
+def verdict(ours: float | None, claim: Claim) -> Verdict:
+    """The mark of ``ours`` against the claim."""
+    if ours is None or claim.target is None or claim.rule == "info":
+        return "n/a"
+    target, tol = claim.target, claim.tol
+    if claim.rule == "at_most":
+        return "meets" if ours <= target + tol else "misses"
+    if claim.rule == "at_least":
+        return "meets" if ours >= target - tol else "misses"
+    if abs(ours - target) <= tol:
+        return "meets"
+    if claim.rule == "near":
+        better = ours > target if claim.higher_is_better else ours < target
+    else:
+        better = ours > target if claim.rule == "higher" else ours < target
+    return "beats" if better else "misses"
+
+
+def rows(results: dict[str, Any], claims: Sequence[Claim]) -> list[Row]:
+    """The table rows of the claims, ours formatted with each claim's ``fmt``."""
+    out = []
+    for claim in claims:
+        ours = number(results, claim.key)
+        text = "not measured" if ours is None else claim.fmt.format(ours)
+        out.append(Row(claim.quantity, claim.paper, text, verdict(ours, claim)))
+    return out
+
+
+def figures(folder: Path, captions: dict[str, str]) -> list[Figure]:
+    """The PNG figures ``folder/<stem>.png`` that exist, with their captions."""
+    return [
+        Figure(folder / f"{stem}.png", caption)
+        for stem, caption in captions.items()
+        if (folder / f"{stem}.png").exists()
+    ]
+
+
+def flat(prefix: str, results: dict[str, Any]) -> dict[str, Any]:
+    """The study's scalar results under ``<prefix>_<key>`` for the merged results.json."""
+    return {
+        f"{prefix}_{k}": v
+        for k, v in results.items()
+        if isinstance(v, int | float | bool | str) and not k.startswith("paper_")
+    }
+
+
+@dataclasses.dataclass(frozen=True)
+class StudyPart:
+    """The report facts of a part that runs one study folder."""
+
+    name: str
+    title: str
+    seed: str
+    claims: tuple[Claim, ...]
+    captions: dict[str, str]
+
+    def report(
+        self,
+        results: dict[str, Any],
+        figure_dir: Path,
+        *,
+        wall_s: float,
+        sample_sizes: str,
+        config: dict[str, Any],
+        extra_rows: Sequence[Row] = (),
+    ) -> PartReport:
+        """The part's report from the study's results and its figure folder."""
+        return PartReport(
+            name=self.name,
+            title=self.title,
+            seed=self.seed,
+            sample_sizes=sample_sizes,
+            wall_s=wall_s,
+            rows=[*rows(results, self.claims), *extra_rows],
+            figures=figures(figure_dir, self.captions),
+            config=config,
+            results=flat(self.name, results),
+        )
