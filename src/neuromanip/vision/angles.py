@@ -166,11 +166,12 @@ class AngleEstimate:
 class _Frame:
     """One picture's blobs as plain lists (fast scalar access in the matching loops)."""
 
-    plane: list[list[list[float]]]  # per finger, per blob: (e1, e2) plane point (m)
-    valid: list[list[bool]]  # per finger, per blob: usable for this finger
+    plane: list[dict[int, tuple[float, float]]]  # per finger, usable blob: (e1, e2) point (m)
     centroids: list[list[float]]
     areas: list[int]
     sizes: list[int]  # larger bounding-box side (px)
+    usable: list[list[tuple[int, float, float, float, float]]]  # per finger, valid blobs:
+    # (index, plane x, plane y, centroid x, centroid y)
 
 
 class JointAngleEstimator:
@@ -232,20 +233,49 @@ class JointAngleEstimator:
         self._static_px, static_z = cam.project(static)
         self._static_z = static_z
         self._static_r = self._focal * geo.marker_radius_m / static_z
+        self._static_discs = [
+            (float(u), float(v), float(r) ** 2)
+            for (u, v), r in zip(self._static_px, self._static_r, strict=True)
+        ]
         thumb_px, thumb_z = cam.project(rest[0])
         self._thumb_a, self._thumb_b = thumb_px[:3], thumb_px[1:]
         self._thumb_za, self._thumb_zb = thumb_z[:3], thumb_z[1:]
         self._thumb_r = self._focal * geo.link_radius_m / np.maximum(thumb_z[:3], thumb_z[1:])
 
-        # Which of the 15 links (thumb 3, then 3 per finger) meet each finger marker.
-        own = np.zeros((4, 3, 15), dtype=bool)
-        for f in range(4):
-            for j in range(3):
-                own[f, j, 3 + 3 * f + j] = True  # the link ending at the marker
-                if j < 2:
-                    own[f, j, 3 + 3 * f + j + 1] = True  # the link leaving it
-        self._own_links = own.reshape(12, 15)
         self._tilt, self._bias, self._visible = _bias_table(geo.link_radius_m / geo.marker_radius_m)
+
+        # The same constants as Python floats for the per-picture loops.
+        self._links_list: list[list[float]] = self._links.tolist()
+        self._lo: list[list[float]] = self._limits[..., 0].tolist()
+        self._hi: list[list[float]] = self._limits[..., 1].tolist()
+        self._confusion_px_list: list[float] = self._confusion_px.tolist()
+        self._confusion_rad_list: list[list[float]] = self._confusion_rad.tolist()
+        self._radial_loose_list: list[float] = self._radial_loose_m.tolist()
+        self._planes_cam = [
+            (tuple(o), tuple(a), tuple(b))
+            for o, a, b in zip(
+                self._o_cam.tolist(), self._e1_cam.tolist(), self._e2_cam.tolist(), strict=True
+            )
+        ]
+        self._tilt_list: list[float] = self._tilt.tolist()
+        self._tilt_step = float(self._tilt[1] - self._tilt[0])
+        self._bias_list: list[float] = self._bias.tolist()
+        self._hidden_list: list[float] = (1.0 - self._visible).tolist()
+        self._static_markers = [
+            (float(u), float(v), float(z), float(r))
+            for (u, v), z, r in zip(self._static_px, self._static_z, self._static_r, strict=True)
+        ]
+        self._thumb_links = [
+            (*map(float, (*a, za, *b, zb, r)), -1, -1, *_box(a, b))
+            for a, za, b, zb, r in zip(
+                self._thumb_a,
+                self._thumb_za,
+                self._thumb_b,
+                self._thumb_zb,
+                self._thumb_r,
+                strict=True,
+            )
+        ]
 
     # ------------------------------------------------------------------ public API
     def estimate(self, image: Image) -> AngleEstimate:
@@ -254,24 +284,31 @@ class JointAngleEstimator:
         return self.estimate_from_blobs(self.segmenter.blobs(image))
 
     def estimate_from_blobs(self, blobs: Blobs) -> AngleEstimate:
-        """Angles from already segmented blobs."""
-        n = len(blobs)
-        used = np.full((4, 3), -1, dtype=np.int64)
+        """Angles from already segmented blobs.
+
+        Per picture the work is a dozen blobs and at most twelve markers, so steps 2-4 run
+        as plain Python on floats, finger by finger (numpy's per-call cost on arrays this
+        small is larger than the arithmetic)."""
+        chains: list[tuple[int, ...]] = [()] * 4
         reasons = [["not_found"] * 3 for _ in range(4)]
-        angles = np.full((4, 3), np.nan)
-        visible = np.ones((4, 3))
-        if n:
-            used, reasons = self._match(blobs)
-        matched = used >= 0
-        if matched.any():
-            # 3. Fit, with each marker's centroid less its self-occlusion offset.
-            target = blobs.centroids[np.maximum(used, 0)]
-            theta = self._sequential(target, matched)
-            shift, visible = self._self_occlusion(theta, matched)
-            theta = self._refine(theta, matched, target - shift, iterations=2)
-            angles = np.where(matched, theta, np.nan)
+        if len(blobs):
+            chains, reasons = self._match(blobs)
+        centroids = blobs.centroids.tolist()
+        theta: list[list[float]] = [[0.0, 0.0, 0.0] for _ in range(4)]
+        visible: list[list[float]] = [[1.0, 1.0, 1.0] for _ in range(4)]
+        points: list[list[tuple[float, float, float]]] = [[] for _ in range(4)]
+        for f, chain in enumerate(chains):
+            if chain:
+                # 3. Fit, with each marker's centroid less its self-occlusion offset.
+                target = [centroids[b] for b in chain]
+                theta[f] = self._sequential_finger(f, target)
+                shift, visible[f] = self._occlusion_finger(f, theta[f], len(chain))
+                target = [[t[0] - s[0], t[1] - s[1]] for t, s in zip(target, shift, strict=False)]
+                for _ in range(2):
+                    theta[f] = self._gauss_newton_finger(f, theta[f], target)
+            points[f] = self._image_points(f, theta[f], len(chain))
         # 4. Checks.
-        why = self._reject(blobs, angles, used, visible)
+        why = self._reject(blobs, chains, points, visible)
         out: list[str] = []
         for f in range(4):
             for j in range(3):
@@ -281,13 +318,14 @@ class JointAngleEstimator:
             if not reasons[f][0] and reasons[f][1]:
                 reasons[f][0] = reasons[f][1]  # the PIP marker needs the DIP's confirmation
             out.extend(reasons[f])
-        measured = np.array([r == "" for r in out]).reshape(4, 3)
-        angles = np.where(measured, angles, np.nan)
+        angles = np.full(12, np.nan)
         markers = np.full((4, 3, 2), np.nan)
-        if measured.any():
-            uv, _ = self._project_fingers(np.nan_to_num(angles))
-            markers[measured] = uv[:, 1:][measured]
-        return AngleEstimate(angles_rad=angles.reshape(12), markers_px=markers, reasons=tuple(out))
+        for f in range(4):
+            for j in range(3):
+                if out[3 * f + j] == "":
+                    angles[3 * f + j] = theta[f][j]
+                    markers[f, j] = points[f][j + 1][:2]  # the measured ones are a prefix
+        return AngleEstimate(angles_rad=angles, markers_px=markers, reasons=tuple(out))
 
     def pose_from_angles(self, angles_rad: ArrayLike) -> FloatArray:
         """The 20-DOF pose (rad) of twelve flexion angles (NaN → 0) and the passive pose."""
@@ -296,79 +334,98 @@ class JointAngleEstimator:
         return pose
 
     # ------------------------------------------------------------------ geometry
-    def _finger_points(self, theta: FloatArray) -> FloatArray:
-        """Camera-frame positions (m) of each finger's knuckle, PIP, DIP and tip, (4, 4, 3)."""
-        phi = np.cumsum(theta, axis=1)
-        steps = self._links[..., None] * np.stack([np.cos(phi), np.sin(phi)], -1)
-        plane = np.concatenate([np.zeros((4, 1, 2)), np.cumsum(steps, axis=1)], axis=1)
-        return (
-            self._o_cam[:, None]
-            + plane[..., :1] * self._e1_cam[:, None]
-            + plane[..., 1:] * self._e2_cam[:, None]
-        )
+    def _plane_chain(
+        self, f: int, theta: list[float], m: int
+    ) -> list[tuple[float, float, float, float]]:
+        """Finger f's joints 1..m in its flexion plane: (x, y, px, py) with (x, y) the
+        joint (m) and (px, py) = Σ_{i<=k} L_i (−sin φ_i, cos φ_i), the derivative of the
+        joint's position along the chain's last heading (step 1 of the module notes)."""
+        links = self._links_list[f]
+        phi = x = y = px = py = 0.0
+        out = []
+        for k in range(m):
+            phi += theta[k]
+            c, s = math.cos(phi), math.sin(phi)
+            length = links[k]
+            x += length * c
+            y += length * s
+            px -= length * s
+            py += length * c
+            out.append((x, y, px, py))
+        return out
 
-    def _project_fingers(self, theta: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Image positions (4, 4, 2) and depths (4, 4) of the fingers' markers."""
-        p = self._finger_points(theta)
-        z = p[..., 2]
-        cam = self.camera
-        return np.stack([cam.cx + cam.fx * p[..., 0] / z, cam.cy + cam.fy * p[..., 1] / z], -1), z
+    def _image_points(self, f: int, theta: list[float], m: int) -> list[tuple[float, float, float]]:
+        """Image position (px) and depth (m) of finger f's knuckle and its first m markers
+        at flexion ``theta``: (u, v, z) each."""
+        (a, b, c), (d, e, g), (p, q, r) = self._to_image_rows[f]
+        out = [(c / r, g / r, r)]
+        for x, y, _, _ in self._plane_chain(f, theta, m):
+            w = p * x + q * y + r  # the third row of K [R e1, R e2, R (o − c)]: the depth
+            out.append(((a * x + b * y + c) / w, (d * x + e * y + g) / w, w))
+        return out
 
     # ------------------------------------------------------------------ 2. matching
-    def _match(self, blobs: Blobs) -> tuple[NDArray[np.int64], list[list[str]]]:
-        """Blob of each finger's PIP, DIP and tip marker (-1: none) and why not."""
-        n = len(blobs)
-        mapped = self.image_to_plane @ np.vstack([blobs.centroids.T, np.ones(n)])
-        valid = mapped[:, 2] > 0  # the blob's ray meets the plane in front of the camera
-        c = blobs.centroids
-        dist = np.hypot(
-            c[:, None, 0] - self._static_px[None, :, 0], c[:, None, 1] - self._static_px[None, :, 1]
-        )
-        valid &= ~(dist < self._static_r).any(axis=1)  # a static marker's blob is its own
-        plane = mapped[:, :2] / np.where(valid, mapped[:, 2], 1.0)[:, None]  # (4, 2, N)
+    def _match(self, blobs: Blobs) -> tuple[list[tuple[int, ...]], list[list[str]]]:
+        """The blobs of each finger's PIP, DIP and tip markers (a chain, proximal first,
+        possibly empty) and why the rest are missing."""
+        centroids = blobs.centroids.tolist()
+        usable: list[list[tuple[int, float, float, float, float]]] = [[], [], [], []]
+        plane: list[dict[int, tuple[float, float]]] = [{}, {}, {}, {}]
+        for k, (cx, cy) in enumerate(centroids):
+            if any((cx - u) ** 2 + (cy - v) ** 2 < r2 for u, v, r2 in self._static_discs):
+                continue  # a static marker's blob is its own
+            for f, ((a, b, c), (d, e, g), (p, q, r)) in enumerate(self._to_plane_rows):
+                w = p * cx + q * cy + r
+                if w > 0:  # the blob's ray meets the plane in front of the camera
+                    x, y = (a * cx + b * cy + c) / w, (d * cx + e * cy + g) / w
+                    usable[f].append((k, x, y, cx, cy))
+                    plane[f][k] = (x, y)
         frame = _Frame(
-            plane=plane.transpose(0, 2, 1).tolist(),
-            valid=valid.tolist(),
-            centroids=c.tolist(),
+            plane=plane,
+            centroids=centroids,
             areas=blobs.areas.tolist(),
             sizes=blobs.sizes.max(-1).tolist(),
+            usable=usable,
         )
         trees = [self._chains(f, frame) for f in range(4)]
-        used = np.full((4, 3), -1, dtype=np.int64)
-        reasons = [["not_found"] * 3 for _ in range(4)]
+        chains: list[tuple[int, ...]] = []
+        reasons = []
         for f, (chain, reason) in enumerate(_resolve(trees, exclusive=self.config.exclusive)):
             if len(chain) < 2:  # a lone PIP candidate does not identify itself
                 chain, reason = (), ("ambiguous" if chain else reason)
             elif self._may_be_dip(f, frame, chain[0]):
                 chain, reason = (), "ambiguous"
-            used[f, : len(chain)] = chain
-            reasons[f] = [""] * len(chain) + [reason] * (3 - len(chain))
-        return used, reasons
+            chains.append(chain)
+            reasons.append([""] * len(chain) + [reason] * (3 - len(chain)))
+        return chains, reasons
 
     def _may_be_dip(self, f: int, frame: _Frame, blob: int) -> bool:
         """Whether finger f's PIP candidate ``blob`` may be its DIP marker with the PIP
         marker displaced (merged): at a PIP angle near 106 deg the DIP lies at the
         proximal link's length from the knuckle too. True if a misshapen blob lies within
         two marker radii (+ ``residual_px``) of where that PIP would be."""
-        l1, l2 = float(self._links[f, 0]), float(self._links[f, 1])
+        l1, l2 = self._links_list[f][0], self._links_list[f][1]
         dx, dy = frame.plane[f][blob]
         rho = math.hypot(dx, dy)
+        if rho <= 0.0:
+            return False
         a = (rho * rho + l1 * l1 - l2 * l2) / (2.0 * rho)
-        if rho <= 0.0 or abs(a) > l1:
+        if abs(a) > l1:
             return False
         h = math.sqrt(l1 * l1 - a * a)
         ux, uy = dx / rho, dy / rho
-        (lo1, hi1), (lo2, hi2) = self._limits[f, 0], self._limits[f, 1]
+        (lo1, lo2, _), (hi1, hi2, _) = self._lo[f], self._hi[f]
         (p, q, r), (s, t, u), (v, w, z) = self._to_image_rows[f]
-        reach = self.config.residual_px + 2.0 * float(self._confusion_px[f])
+        reach = self.config.residual_px + 2.0 * self._confusion_px_list[f]
+        margin = self._margin
         for sign in (1.0, -1.0):
             px, py = a * ux - sign * h * uy, a * uy + sign * h * ux  # the PIP joint
             theta1 = math.atan2(py, px)
             theta2 = math.atan2(dy - py, dx - px) - theta1
             theta2 = (theta2 + math.pi) % (2 * math.pi) - math.pi
-            if not (lo1 - self._margin <= theta1 <= hi1 + self._margin):
+            if not (lo1 - margin <= theta1 <= hi1 + margin):
                 continue
-            if not (lo2 - self._margin <= theta2 <= hi2 + self._margin):
+            if not (lo2 - margin <= theta2 <= hi2 + margin):
                 continue
             depth = v * px + w * py + z
             ix, iy = (p * px + q * py + r) / depth, (s * px + t * py + u) / depth
@@ -404,33 +461,33 @@ class JointAngleEstimator:
         """Blobs that can be marker j + 1 of finger f, given the previous joint's plane
         point and the chain's heading: (blob index, flexion angle) pairs; and whether a
         misshapen blob lies close enough to be this marker displaced (then the stage is
-        uncertain). Plain Python: a frame has a dozen blobs."""
-        cfg = self.config
-        length = float(self._links[f, j])
-        lo, hi = (float(v) for v in self._limits[f, j])
+        uncertain)."""
+        length = self._links_list[f][j]
+        lo, hi = self._lo[f][j], self._hi[f][j]
         margin = self._margin
-        wide = margin + float(self._confusion_rad[f, j])
-        radial = float(self._radial_loose_m[f])
-        strict_px = cfg.residual_px
-        loose_px = strict_px + float(self._confusion_px[f])
+        wide = margin + self._confusion_rad_list[f][j]
+        radial = self._radial_loose_list[f]
+        far2 = (length + radial) ** 2
+        near2 = (length - radial) ** 2 if length > radial else -1.0
+        strict_px = self.config.residual_px
+        loose_px = strict_px + self._confusion_px_list[f]
         (a, b, c), (d, e, g), (p, q, r) = self._to_image_rows[f]
         px, py = point
         found: list[tuple[int, float]] = []
         uncertain = False
-        for k, (bx, by) in enumerate(frame.plane[f]):
-            if not frame.valid[f][k]:
-                continue
+        for k, bx, by, cx, cy in frame.usable[f]:
             dx, dy = bx - px, by - py
-            if abs(math.hypot(dx, dy) - length) > radial:
+            dist2 = dx * dx + dy * dy
+            if dist2 > far2 or dist2 < near2:  # |distance − link length| > radial
                 continue
             direction = math.atan2(dy, dx)
             theta = (direction - heading + math.pi) % (2 * math.pi) - math.pi
             if theta < lo - wide or theta > hi + wide:
                 continue
             # the exact test, in the image: the marker placed on the link vs the centroid
-            mx, my = px + length * math.cos(direction), py + length * math.sin(direction)
+            scale = length / math.sqrt(dist2)
+            mx, my = px + scale * dx, py + scale * dy
             w = p * mx + q * my + r
-            cx, cy = frame.centroids[k]
             res = math.hypot((a * mx + b * my + c) / w - cx, (d * mx + e * my + g) / w - cy)
             if res <= strict_px and lo - margin <= theta <= hi + margin:
                 found.append((k, theta))
@@ -446,8 +503,8 @@ class JointAngleEstimator:
         frontier: list[tuple[tuple[int, ...], tuple[float, float], float]] = [((), (0.0, 0.0), 0.0)]
         for j in range(3):
             grown = []
-            lo, hi = self._limits[f, j]
-            length = self._links[f, j]
+            lo, hi = self._lo[f][j], self._hi[f][j]
+            length = self._links_list[f][j]
             for chain, point, heading in frontier:
                 found, uncertain = self._candidates(f, j, point, heading, frame)
                 if uncertain:
@@ -459,176 +516,286 @@ class JointAngleEstimator:
                     nxt = (point[0] + length * math.cos(h), point[1] + length * math.sin(h))
                     grown.append(((*chain, b), nxt, h))
             frontier = grown
+            if not frontier:
+                break
         leaves.extend(chain for chain, _, _ in frontier)
         return leaves
 
     # ------------------------------------------------------------------ 3. fit
-    def _sequential(self, target: FloatArray, matched: NDArray[np.bool_]) -> FloatArray:
-        """Each matched marker's direction from the fitted previous joint (rad, (4, 3);
-        0 where unmatched)."""
-        theta = np.zeros((4, 3))
-        pts = target.tolist()
-        for f in range(4):
-            (a, b, c), (d, e, g), (p, q, r) = self._to_plane_rows[f]
-            heading, px, py = 0.0, 0.0, 0.0
-            for j in range(3):
-                if not matched[f, j]:
-                    break
-                x, y = pts[f][j]
-                w = p * x + q * y + r
-                dx, dy = (a * x + b * y + c) / w - px, (d * x + e * y + g) / w - py
-                t = (math.atan2(dy, dx) - heading + math.pi) % (2 * math.pi) - math.pi
-                lo, hi = self._limits[f, j]
-                t = min(max(t, lo), hi)
-                theta[f, j] = t
-                heading += t
-                px += self._links[f, j] * math.cos(heading)
-                py += self._links[f, j] * math.sin(heading)
+    def _sequential_finger(self, f: int, target: list[list[float]]) -> list[float]:
+        """Each matched marker's direction from the fitted previous joint (rad, 3 angles;
+        0 after the matched ones)."""
+        (a, b, c), (d, e, g), (p, q, r) = self._to_plane_rows[f]
+        links, lo, hi = self._links_list[f], self._lo[f], self._hi[f]
+        theta = [0.0, 0.0, 0.0]
+        heading = px = py = 0.0
+        for j, (x, y) in enumerate(target):
+            w = p * x + q * y + r
+            dx, dy = (a * x + b * y + c) / w - px, (d * x + e * y + g) / w - py
+            t = (math.atan2(dy, dx) - heading + math.pi) % (2 * math.pi) - math.pi
+            t = min(max(t, lo[j]), hi[j])
+            theta[j] = t
+            heading += t
+            px += links[j] * math.cos(heading)
+            py += links[j] * math.sin(heading)
         return theta
 
-    def _refine(
-        self, theta: FloatArray, matched: NDArray[np.bool_], target: FloatArray, iterations: int
-    ) -> FloatArray:
-        """Gauss–Newton steps for all fingers at once: θ (4, 3) minimising
-        Σ |target − x(θ)|² over the matched markers, x the projected joint centres."""
-        h_mat = self.plane_to_image
-        links = self._links
-        weight = matched.astype(np.float64)
-        lower = _LOWER  # marker k moves with angles i <= k
-        reg = 1e-9 * _EYE + (1.0 - weight)[:, :, None] * _EYE  # pins unmatched angles
-        for _ in range(iterations):
-            phi = np.cumsum(theta, axis=1)
-            cos, sin = np.cos(phi), np.sin(phi)
-            plane = np.cumsum(links[..., None] * np.stack([cos, sin], -1), axis=1)  # (4, 3, 2)
-            hp = np.einsum("fij,fkj->fki", h_mat[:, :, :2], plane) + h_mat[:, None, :, 2]
-            w = hp[..., 2]
-            x = hp[..., :2] / w[..., None]
-            residual = (target - x) * weight[..., None]
-            # d x / d plane point (the homography's Jacobian), (4, 3, 2, 2)
-            jac_h = (h_mat[:, None, :2, :2] - x[..., :, None] * h_mat[:, None, None, 2, :2]) / w[
-                ..., None, None
-            ]
-            # d plane point k / d θ_i = Σ_{m=i..k} L_m (−sin φ_m, cos φ_m), (4, 3, 3, 2)
-            perp = np.cumsum(links[..., None] * np.stack([-sin, cos], -1), axis=1)
-            before = np.concatenate([np.zeros((4, 1, 2)), perp[:, :-1]], axis=1)
-            d_plane = (perp[:, :, None, :] - before[:, None, :, :]) * lower[None, :, :, None]
-            jac = np.einsum("fkab,fkib->fkai", jac_h, d_plane) * weight[..., None, None]
-            normal = np.einsum("fkai,fkaj->fij", jac, jac) + reg
-            grad = np.einsum("fkai,fka->fi", jac, residual)
-            step = np.linalg.solve(normal, grad[..., None])[..., 0]
-            theta = np.clip(theta + step * weight, self._limits[..., 0], self._limits[..., 1])
-        return theta
+    def _gauss_newton_finger(
+        self, f: int, theta: list[float], target: list[list[float]]
+    ) -> list[float]:
+        """One Gauss–Newton step for finger f: the angles of its m (≤ 3) matched markers
+        minimising Σ |target − x(θ)|², x the projected joint centres; clipped to the
+        limits. The others stay. Written out for three unknowns (normal matrix entries
+        n_ih, gradient g_i), since it runs a few times per picture."""
+        m = len(target)
+        (a, b, c), (d, e, g), (p, q, r) = self._to_image_rows[f]
+        chain = self._plane_chain(f, theta, m)
+        n00 = n01 = n02 = n11 = n12 = n22 = g0 = g1 = g2 = 0.0
+        for k, (x, y, px, py) in enumerate(chain):
+            w = p * x + q * y + r
+            u, v = (a * x + b * y + c) / w, (d * x + e * y + g) / w
+            ru, rv = target[k][0] - u, target[k][1] - v
+            # d image / d plane point: the homography's Jacobian
+            j00, j01 = (a - u * p) / w, (b - u * q) / w
+            j10, j11 = (d - v * p) / w, (e - v * q) / w
+            # d plane point k / d θ_i = Σ_{m=i..k} L_m (−sin φ_m, cos φ_m): columns i ≤ k
+            c0u, c0v = j00 * px + j01 * py, j10 * px + j11 * py
+            n00 += c0u * c0u + c0v * c0v
+            g0 += c0u * ru + c0v * rv
+            if k == 0:
+                continue
+            dx, dy = px - chain[0][2], py - chain[0][3]
+            c1u, c1v = j00 * dx + j01 * dy, j10 * dx + j11 * dy
+            n01 += c0u * c1u + c0v * c1v
+            n11 += c1u * c1u + c1v * c1v
+            g1 += c1u * ru + c1v * rv
+            if k == 1:
+                continue
+            dx, dy = px - chain[1][2], py - chain[1][3]
+            c2u, c2v = j00 * dx + j01 * dy, j10 * dx + j11 * dy
+            n02 += c0u * c2u + c0v * c2v
+            n12 += c1u * c2u + c1v * c2v
+            n22 += c2u * c2u + c2v * c2v
+            g2 += c2u * ru + c2v * rv
+        step = _solve_normal(m, n00, n01, n02, n11, n12, n22, g0, g1, g2)
+        lo, hi = self._lo[f], self._hi[f]
+        out = list(theta)
+        for i in range(m):
+            out[i] = min(max(theta[i] + step[i], lo[i]), hi[i])
+        return out
 
-    def _self_occlusion(
-        self, theta: FloatArray, matched: NDArray[np.bool_]
-    ) -> tuple[FloatArray, FloatArray]:
-        """How far (px, (4, 3, 2)) each matched marker's blob centroid lies from its
+    def _occlusion_finger(
+        self, f: int, theta: list[float], m: int
+    ) -> tuple[list[tuple[float, float]], list[float]]:
+        """How far (px) each of finger f's m matched markers' blob centroid lies from its
         projected centre because the marker's own links hide part of its sphere, and the
-        visible fraction of its disc (4, 3).
+        visible fraction of its disc (1 for the unmatched).
 
         A link of radius ρ leaving a sphere of radius R towards the camera, at γ out of the
         image plane, hides a sliver of the sphere's disc on its side: the centroid of the
         visible part moves away from the link by b(γ) R (``_bias_table``; an orthographic
         view of each marker, with its own line of sight)."""
-        p = self._finger_points(theta)  # (4, 4, 3)
-        x = p[:, 1:]  # the markers
-        links = np.stack([p[:, :3] - x, np.zeros_like(x)], axis=2)  # (4, 3, 2, 3)
-        links[:, :2, 1] = p[:, 2:] - x[:, :2]  # the link towards the next joint
-        has = np.stack([matched, np.zeros_like(matched)], axis=2)
-        has[:, :2, 1] = matched[:, 1:]
-        length = np.linalg.norm(links, axis=-1)
-        a = links / np.maximum(length, 1e-12)[..., None]
-        view = x / np.linalg.norm(x, axis=-1, keepdims=True)
-        towards = -(a * view[:, :, None]).sum(-1)  # sin γ: the link points at the camera
-        on = has & (towards > 0.0)
-        gamma = np.arcsin(np.clip(towards, 0.0, 1.0))
-        bias = np.interp(gamma, self._tilt, self._bias)
-        hidden = 1.0 - np.interp(gamma, self._tilt, self._visible)
-        z = x[..., 2][:, :, None]
-        du = self.camera.fx * (a[..., 0] * z - x[..., 0][:, :, None] * a[..., 2]) / z**2
-        dv = self.camera.fy * (a[..., 1] * z - x[..., 1][:, :, None] * a[..., 2]) / z**2
-        norm = np.maximum(np.hypot(du, dv), 1e-12)
-        scale = np.where(on, bias * self.geometry.marker_radius_m * self._focal / z / norm, 0.0)
-        shift = np.stack([(scale * du).sum(-1), (scale * dv).sum(-1)], axis=-1)
-        visible = 1.0 - np.where(on, hidden, 0.0).sum(-1)
+        (ox, oy, oz), (ax_, ay_, az_), (bx_, by_, bz_) = self._planes_cam[f]
+        pts = [(ox, oy, oz)] + [
+            (ox + x * ax_ + y * bx_, oy + x * ay_ + y * by_, oz + x * az_ + y * bz_)
+            for x, y, _, _ in self._plane_chain(f, theta, m)
+        ]
+        fx, fy = self.camera.fx, self.camera.fy
+        size = self.geometry.marker_radius_m * self._focal
+        shifts: list[tuple[float, float]] = []
+        visible = [1.0, 1.0, 1.0]
+        for j in range(m):
+            x0, x1, x2 = pts[j + 1]
+            norm_x = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+            v0, v1, v2 = x0 / norm_x, x1 / norm_x, x2 / norm_x
+            sx = sy = 0.0
+            seen = 1.0
+            ends = (pts[j], pts[j + 2]) if j + 1 < m else (pts[j],)
+            for e0, e1, e2 in ends:  # the link to the previous joint, then to the next
+                l0, l1, l2 = e0 - x0, e1 - x1, e2 - x2
+                length = max(math.sqrt(l0 * l0 + l1 * l1 + l2 * l2), 1e-12)
+                a0, a1, a2 = l0 / length, l1 / length, l2 / length
+                towards = -(a0 * v0 + a1 * v1 + a2 * v2)  # sin γ: the link points at the camera
+                if towards <= 0.0:
+                    continue
+                bias, hidden = self._tilt_lookup(math.asin(min(towards, 1.0)))
+                du = fx * (a0 * x2 - x0 * a2) / (x2 * x2)
+                dv = fy * (a1 * x2 - x1 * a2) / (x2 * x2)
+                scale = bias * size / x2 / max(math.hypot(du, dv), 1e-12)
+                sx += scale * du
+                sy += scale * dv
+                seen -= hidden
+            shifts.append((sx, sy))
+            visible[j] = seen
+        return shifts, visible
+
+    def _tilt_lookup(self, gamma: float) -> tuple[float, float]:
+        """The self-occlusion table at tilt γ (rad), linearly interpolated: the centroid
+        offset (marker radii) and the hidden fraction of the disc."""
+        tilt, bias, hidden = self._tilt_list, self._bias_list, self._hidden_list
+        i = min(int(gamma / self._tilt_step), len(tilt) - 2)
+        if gamma >= tilt[-1]:
+            return bias[-1], hidden[-1]
+        t = (gamma - tilt[i]) / (tilt[i + 1] - tilt[i])
+        return bias[i] + t * (bias[i + 1] - bias[i]), hidden[i] + t * (hidden[i + 1] - hidden[i])
+
+    def _self_occlusion(
+        self, theta: FloatArray, matched: NDArray[np.bool_]
+    ) -> tuple[FloatArray, FloatArray]:
+        """``_occlusion_finger`` for all four fingers as arrays: offsets (4, 3, 2) px and
+        visible fractions (4, 3); ``matched`` (4, 3) must be a prefix per finger."""
+        shift = np.zeros((4, 3, 2))
+        visible = np.ones((4, 3))
+        for f in range(4):
+            m = int(matched[f].sum())
+            s, vis = self._occlusion_finger(f, [float(t) for t in theta[f]], m)
+            if m:
+                shift[f, :m] = s
+            visible[f] = vis
         return shift, visible
 
     # ------------------------------------------------------------------ 4. checks
     def _reject(
-        self, blobs: Blobs, angles: FloatArray, used: NDArray[np.int64], visible: FloatArray
+        self,
+        blobs: Blobs,
+        chains: list[tuple[int, ...]],
+        points: list[list[tuple[float, float, float]]],
+        visible: list[list[float]],
     ) -> list[list[str]]:
-        """Why each matched marker (4, 3) is rejected (one of ``MISSING_REASONS``), or
-        ``""``."""
+        """Why each matched marker (finger, marker) is rejected (one of
+        ``MISSING_REASONS``), or ``""``. ``points``: per finger, the fitted knuckle and
+        matched markers as (u, v, z) (px, px, m)."""
         cfg = self.config
         why = [[""] * 3 for _ in range(4)]
-        found = (used >= 0) & ~np.isnan(angles)
-        if not found.any():
+        if not any(chains):
             return why
-        counts = np.bincount(used[found], minlength=len(blobs))
-        shared = found & (counts[np.maximum(used, 0)] > 1)
-        uv_all, z_all = self._project_fingers(np.nan_to_num(angles))
-        uv, z = uv_all[:, 1:], z_all[:, 1:]  # (4, 3, 2), (4, 3)
-        radius = self._focal * self.geometry.marker_radius_m / z
-        # the whole disc inside the picture
-        rim = radius + 1.0
-        cut = (
-            (uv[..., 0] - rim < -0.5)
-            | (uv[..., 1] - rim < -0.5)
-            | (uv[..., 0] + rim > self.camera.width - 0.5)
-            | (uv[..., 1] + rim > self.camera.height - 0.5)
-        )
-        # area and size of the blob against the visible disc
-        b = np.maximum(used, 0)
-        ratio = blobs.areas[b] / (math.pi * radius**2 * np.maximum(visible, 1e-3))
-        wrong_area = (ratio < cfg.area_ratio_min) | (ratio > cfg.area_ratio_max)
-        wrong_shape = blobs.sizes[b].max(-1) > cfg.size_ratio_max * 2.0 * radius
-        # Markers (static 8, then the fingers' 12) and links (thumb 3, then fingers' 12)
-        # whose position is known; a finger's chain is known up to its first gap.
-        known = np.cumprod(found, axis=1).astype(bool).reshape(12)
-        m_uv = np.concatenate([self._static_px, uv.reshape(12, 2)])
-        m_z = np.concatenate([self._static_z, z.reshape(12)])
-        m_r = np.concatenate([self._static_r, radius.reshape(12)])
-        m_known = np.concatenate([np.ones(8, dtype=bool), known])
-        link_r = self._focal * self.geometry.link_radius_m / z_all
-        s_a = np.concatenate([self._thumb_a, uv_all[:, :3].reshape(12, 2)])
-        s_b = np.concatenate([self._thumb_b, uv_all[:, 1:].reshape(12, 2)])
-        s_za = np.concatenate([self._thumb_za, z_all[:, :3].reshape(12)])
-        s_zb = np.concatenate([self._thumb_zb, z_all[:, 1:].reshape(12)])
-        s_r = np.concatenate([self._thumb_r, np.maximum(link_r[:, :3], link_r[:, 1:]).reshape(12)])
-        s_known = np.concatenate([np.ones(3, dtype=bool), known])
-        p, pz, pr = uv.reshape(12, 2), z.reshape(12), radius.reshape(12)
+        claims: dict[int, int] = {}
+        for chain in chains:
+            for b in chain:
+                claims[b] = claims.get(b, 0) + 1
+        areas, sizes = blobs.areas.tolist(), blobs.sizes.max(-1, initial=0).tolist()
+        size = self._focal * self.geometry.marker_radius_m
+        rod = self._focal * self.geometry.link_radius_m
+        width, height = self.camera.width - 0.5, self.camera.height - 0.5
         gap = cfg.clearance_px
-        # other markers: their blobs touch ours unless hidden behind ours
-        dist = np.hypot(p[:, None, 0] - m_uv[None, :, 0], p[:, None, 1] - m_uv[None, :, 1])
-        hidden = (m_z[None] > pz[:, None]) & (dist + m_r[None] < pr[:, None])
-        touch = m_known[None] & (dist < pr[:, None] + m_r[None] + gap) & ~hidden
-        touch[np.arange(12), 8 + np.arange(12)] = False
-        # links in front, except the ones that meet at the marker
-        ab = s_b - s_a
-        ab2 = np.maximum((ab * ab).sum(-1), 1e-12)
-        t = np.clip(((p[:, None] - s_a[None]) * ab[None]).sum(-1) / ab2[None], 0.0, 1.0)
-        closest = s_a[None] + t[..., None] * ab[None]
-        near = np.hypot(*(closest - p[:, None]).transpose(2, 0, 1)) < (
-            pr[:, None] + s_r[None] + gap
-        )
-        in_front = s_za[None] + t * (s_zb - s_za)[None] < pz[:, None]
-        cover = s_known[None] & near & in_front & ~self._own_links
-        occluded = (touch.any(1) | cover.any(1)).reshape(4, 3)
-        for f in range(4):
-            for j in range(3):
-                if not found[f, j]:
-                    continue
-                if shared[f, j]:
+        # Markers (the static 8, then the fingers' matched ones) and links (the thumb's 3,
+        # then each finger's up to its last matched marker) whose position is known:
+        # (u, v, z, radius px) and (ua, va, za, ub, vb, zb, radius px, finger, index,
+        # u_min, u_max, v_min, v_max: the link's bounding box).
+        markers = list(self._static_markers)
+        links = list(self._thumb_links)
+        index: dict[tuple[int, int], int] = {}
+        for f, chain in enumerate(chains):
+            pts = points[f]
+            for j in range(len(chain)):
+                (ua, va, za), (ub, vb, zb) = pts[j], pts[j + 1]
+                index[f, j] = len(markers)
+                markers.append((ub, vb, zb, size / zb))
+                box = (min(ua, ub), max(ua, ub), min(va, vb), max(va, vb))
+                links.append((ua, va, za, ub, vb, zb, rod / min(za, zb), f, j, *box))
+        reach = 2.0 * max(m[3] for m in markers) + gap  # no marker or link touches beyond
+        for f, chain in enumerate(chains):
+            for j, blob in enumerate(chain):
+                pu, pv, pz = points[f][j + 1]
+                radius = size / pz
+                if claims[blob] > 1:
                     why[f][j] = "shared"
-                elif cut[f, j]:
+                    continue
+                rim = radius + 1.0
+                if pu - rim < -0.5 or pv - rim < -0.5 or pu + rim > width or pv + rim > height:
                     why[f][j] = "border"
-                elif wrong_area[f, j]:
+                    continue
+                # area and size of the blob against the visible disc
+                ratio = areas[blob] / (math.pi * radius**2 * max(visible[f][j], 1e-3))
+                if ratio < cfg.area_ratio_min or ratio > cfg.area_ratio_max:
                     why[f][j] = "area"
-                elif wrong_shape[f, j]:
+                    continue
+                if sizes[blob] > cfg.size_ratio_max * 2.0 * radius:
                     why[f][j] = "shape"
-                elif occluded[f, j]:
+                    continue
+                if self._occluded(
+                    pu, pv, pz, radius, (f, j, index[f, j]), markers, links, reach, gap
+                ):
                     why[f][j] = "occluded"
         return why
+
+    def _occluded(
+        self,
+        pu: float,
+        pv: float,
+        pz: float,
+        radius: float,
+        own: tuple[int, int, int],
+        markers: list[tuple[float, float, float, float]],
+        links: list[tuple[float, ...]],
+        reach: float,
+        gap: float,
+    ) -> bool:
+        """Whether another known marker's disc comes within ``gap`` px of the marker's disc
+        at (pu, pv) (unless hidden behind it), or a link in front of it does (except the
+        marker's own two links). ``own``: the marker's finger, index and place in
+        ``markers``."""
+        f, j, me = own
+        for k, (mu, mv, mz, mr) in enumerate(markers):
+            du, dv = pu - mu, pv - mv
+            if k == me or abs(du) > reach or abs(dv) > reach:
+                continue
+            dist = math.hypot(du, dv)
+            if dist < radius + mr + gap and not (mz > pz and dist + mr < radius):
+                return True
+        for ua, va, za, ub, vb, zb, lr, g, i, u_min, u_max, v_min, v_max in links:
+            if (
+                pu + reach < u_min
+                or pu - reach > u_max
+                or pv + reach < v_min
+                or pv - reach > v_max
+                or (g == f and i in (j, j + 1))  # the links that meet at the marker
+            ):
+                continue
+            abu, abv = ub - ua, vb - va
+            t = ((pu - ua) * abu + (pv - va) * abv) / max(abu * abu + abv * abv, 1e-12)
+            t = min(max(t, 0.0), 1.0)
+            near = math.hypot(ua + t * abu - pu, va + t * abv - pv) < radius + lr + gap
+            if near and za + t * (zb - za) < pz:
+                return True
+        return False
+
+
+def _box(a: ArrayLike, b: ArrayLike) -> tuple[float, float, float, float]:
+    """The bounding box (u_min, u_max, v_min, v_max) of the image segment a–b."""
+    ua, va = (float(x) for x in np.ravel(a))
+    ub, vb = (float(x) for x in np.ravel(b))
+    return min(ua, ub), max(ua, ub), min(va, vb), max(va, vb)
+
+
+def _solve_normal(
+    m: int,
+    n00: float,
+    n01: float,
+    n02: float,
+    n11: float,
+    n12: float,
+    n22: float,
+    g0: float,
+    g1: float,
+    g2: float,
+) -> tuple[float, ...]:
+    """The Gauss–Newton step: (N + 1e-9 I) s = g for the leading m × m block (m ≤ 3) of
+    the symmetric normal matrix N, by Cramer's rule."""
+    n00, n11, n22 = n00 + 1e-9, n11 + 1e-9, n22 + 1e-9
+    if m == 1:
+        return (g0 / n00,)
+    if m == 2:
+        det = n00 * n11 - n01 * n01
+        return ((g0 * n11 - n01 * g1) / det, (n00 * g1 - n01 * g0) / det)
+    a00, a01, a02 = n11 * n22 - n12 * n12, n02 * n12 - n01 * n22, n01 * n12 - n02 * n11
+    det = n00 * a00 + n01 * a01 + n02 * a02
+    a11, a12, a22 = n00 * n22 - n02 * n02, n01 * n02 - n00 * n12, n00 * n11 - n01 * n01
+    return (
+        (a00 * g0 + a01 * g1 + a02 * g2) / det,
+        (a01 * g0 + a11 * g1 + a12 * g2) / det,
+        (a02 * g0 + a12 * g1 + a22 * g2) / det,
+    )
 
 
 def _accepted(chains: list[tuple[int, ...]]) -> tuple[tuple[int, ...], str]:
@@ -637,6 +804,11 @@ def _accepted(chains: list[tuple[int, ...]]) -> tuple[tuple[int, ...], str]:
     missing."""
     longest = max(len(c) for c in chains)
     best = [c for c in chains if len(c) == longest]
+    if len(best) == 1:
+        chain = best[0]
+        if -1 in chain:
+            return chain[: chain.index(-1)], "ambiguous"
+        return chain, "not_found"
     accepted: list[int] = []
     for j in range(longest):
         options = {c[j] for c in best}
@@ -653,6 +825,11 @@ def _resolve(
     out of every other finger's chains (they end before it), until nothing changes. With
     ``exclusive``, a finger's chain then ends before any blob that another finger's
     remaining chains of two or more markers could still take."""
+    first: dict[int, int] = {}
+    if all(
+        first.setdefault(b, f) == f for f, t in enumerate(trees) for c in t for b in c if b >= 0
+    ):
+        return [_accepted(t) for t in trees]  # no blob is in two fingers' chains
     trees = [list(dict.fromkeys(t)) for t in trees]
     while True:
         result = [_accepted(t) for t in trees]
@@ -662,12 +839,16 @@ def _resolve(
                 owner[b] = -1 if b in owner and owner[b] != f else f
         changed = False
         for f, tree in enumerate(trees):
+            taken = {b for b, g in owner.items() if g not in (f, -1)}  # by another finger
+            if not taken:
+                continue
             cut = []
             for chain in tree:
-                stop = next(
-                    (j for j, b in enumerate(chain) if owner.get(b, f) not in (f, -1)),
-                    len(chain),
-                )
+                stop = len(chain)
+                for k, b in enumerate(chain):
+                    if b in taken:
+                        stop = k
+                        break
                 cut.append(chain[:stop])
             cut = list(dict.fromkeys(cut))
             if cut != tree:
@@ -676,11 +857,10 @@ def _resolve(
             break
     if not exclusive:
         return result
+    could = [{b for c in tree if len(c) >= 2 for b in c} for tree in trees]
     final = []
     for f, (chain, reason) in enumerate(result):
-        others = {
-            b for g, tree in enumerate(trees) if g != f for c in tree if len(c) >= 2 for b in c
-        }
+        others = set().union(*(could[g] for g in range(len(trees)) if g != f))
         stop = next((j for j, b in enumerate(chain) if b in others), len(chain))
         final.append((chain[:stop], "ambiguous" if stop < len(chain) else reason))
     return final
