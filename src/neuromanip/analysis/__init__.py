@@ -28,3 +28,10 @@ from neuromanip.analysis.sampling import record_policy_activations as record_pol
 from neuromanip.analysis.sampling import (
     sample_episode_observations as sample_episode_observations,
 )
+from neuromanip.analysis.cka import layer_cka as layer_cka
+from neuromanip.analysis.cka import linear_cka as linear_cka
+from neuromanip.analysis.projection import layer_errors as layer_errors
+from neuromanip.analysis.projection import layer_projection as layer_projection
+from neuromanip.analysis.projection import project as project
+from neuromanip.analysis.projection import projection_metrics as projection_metrics
+from neuromanip.analysis.projection import transform_observations as transform_observations

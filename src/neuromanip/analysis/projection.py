@@ -172,6 +172,23 @@ def cross_distance(
     else:
         bounds = _episode_bounds(episode_lengths, a.shape[0])
     total = np.zeros((b.shape[1], a.shape[1]))
+    lengths = np.diff(bounds)
+    if np.all(lengths == lengths[0]):
+        # Equal episodes: batched products over chunks of episodes (same arithmetic).
+        steps = int(lengths[0])
+        a_ep = a_bar.reshape(-1, steps, a_bar.shape[1])
+        b_ep = b_bar.reshape(-1, steps, b_bar.shape[1])
+        shrink = 1.0 - 4.0 * (steps + 2) * _UNIT_ROUNDOFF
+        chunk = max(1, int(2**22 // max(1, b.shape[1] * a.shape[1])))
+        for e0 in range(0, a_ep.shape[0], chunk):
+            a_c, b_c = a_ep[e0 : e0 + chunk], b_ep[e0 : e0 + chunk]
+            squared = (
+                shrink * np.einsum("enk,enk->ek", b_c, b_c)[:, :, None]
+                + shrink * np.einsum("enm,enm->em", a_c, a_c)[:, None, :]
+                - 2.0 * np.matmul(b_c.transpose(0, 2, 1), a_c)
+            )
+            total += np.sqrt(np.maximum(squared, 0.0)).sum(axis=0)
+        return total / (bounds.size - 1)
     for start, stop in itertools.pairwise(bounds):
         a_e, b_e = a_bar[start:stop], b_bar[start:stop]
         shrink = 1.0 - 4.0 * (stop - start + 2) * _UNIT_ROUNDOFF
@@ -315,9 +332,42 @@ def nonneg_lasso(
         raise UserError(f"nonneg_lasso: X {x.shape} and Y {y.shape} must be (N × K), (N × M)")
     if not (tol > 0.0 and max_sweeps >= 1 and check_every >= 1):
         raise UserError("nonneg_lasso: tol must be > 0, max_sweeps and check_every ≥ 1")
-    G = x.T @ x
-    C = x.T @ y
-    yy = np.einsum("nm,nm->m", y, y)
+    return nonneg_lasso_gram(
+        x.T @ x,
+        x.T @ y,
+        np.einsum("nm,nm->m", y, y),
+        lam=lam,
+        tol=tol,
+        max_sweeps=max_sweeps,
+        check_every=check_every,
+        polish=polish,
+    )
+
+
+def nonneg_lasso_gram(
+    G: ArrayLike,
+    C: ArrayLike,
+    yy: ArrayLike,
+    *,
+    lam: float,
+    tol: float = 1e-9,
+    max_sweeps: int = 10_000,
+    check_every: int = 10,
+    polish: bool = True,
+) -> LassoResult:
+    """``nonneg_lasso`` from the Gram products G = XᵀX (K × K), C = XᵀY (K × M) and
+    yy = (‖y_m‖²)_m (M,): the same solver and stopping rule, for callers that solve many
+    problems on blocks of one Gram matrix (``layer_errors``)."""
+    lam = _check_lam(lam)
+    G = np.asarray(G, dtype=np.float64)
+    C = np.asarray(C, dtype=np.float64)
+    yy = np.asarray(yy, dtype=np.float64)
+    if G.ndim != 2 or G.shape[0] != G.shape[1] or C.ndim != 2 or C.shape[0] != G.shape[0]:
+        raise UserError(f"nonneg_lasso_gram: G {G.shape} and C {C.shape} must be (K × K), (K × M)")
+    if yy.shape != (C.shape[1],):
+        raise UserError(f"nonneg_lasso_gram: yy {yy.shape} must hold one value per target")
+    if not (tol > 0.0 and max_sweeps >= 1 and check_every >= 1):
+        raise UserError("nonneg_lasso: tol must be > 0, max_sweeps and check_every ≥ 1")
     diag = np.diag(G).copy()
     rows = np.flatnonzero(diag > 0.0)
     kkt_tol = tol * max(float(diag.max(initial=0.0)), 1.0)
@@ -420,6 +470,58 @@ def project(
         P_bar = nonneg_lasso(b_bar, a_bar, lam=lam, tol=tol, max_sweeps=max_sweeps).coef
     # Section 6: P_km = α_m / β_k · P̄_km fits the unscaled activations.
     return _rescale(P_bar, alpha, beta)
+
+
+def layer_errors(
+    A_fit: ArrayLike,
+    B_fit: ArrayLike,
+    A_val: ArrayLike,
+    B_val: ArrayLike,
+    *,
+    source_layers: Sequence[int],
+    target_layers: Sequence[int],
+    lam: float = PAPER_LAMBDA,
+    tol: float = 1e-9,
+) -> FloatArray:
+    """Ē (Eq. 6, on A_val, B_val) of the linear projection (Eq. 5) fit on A_fit, B_fit
+    from source layer i alone onto target layer j alone, for every pair: (I × J).
+
+    The same as ``project(A_fit[:, L_j], B_fit[:, L_i])`` scored by ``normalized_error``
+    (column scaling is per neuron, so slicing commutes with it), but all 𝐼·𝐽 problems
+    share one Gram matrix of the scaled source activations. A source layer silent on the
+    fit inputs predicts nothing (Ē = 1); a target layer silent on the validation inputs
+    has no Ē (NaN).
+    """
+    a_fit, b_fit = _pair(A_fit, B_fit)
+    a_val, b_val = _pair(A_val, B_val)
+    if a_fit.shape[1] != a_val.shape[1] or b_fit.shape[1] != b_val.shape[1]:
+        raise UserError(
+            f"A_fit/A_val have {a_fit.shape[1]}/{a_val.shape[1]} and B_fit/B_val "
+            f"{b_fit.shape[1]}/{b_val.shape[1]} neurons; fit and validation must match"
+        )
+    rows = _layer_index(source_layers, b_fit.shape[1], "source_layers")
+    cols = _layer_index(target_layers, a_fit.shape[1], "target_layers")
+    a_bar, alpha = scale_columns(a_fit)
+    b_bar, beta = scale_columns(b_fit)
+    G = b_bar.T @ b_bar
+    C = b_bar.T @ a_bar
+    yy = np.einsum("nm,nm->m", a_bar, a_bar)
+    out = np.full((int(rows.max()) + 1, int(cols.max()) + 1), np.nan)
+    sources = [np.flatnonzero(rows == i) for i in range(out.shape[0])]
+    targets = [np.flatnonzero(cols == j) for j in range(out.shape[1])]
+    b_parts = [np.ascontiguousarray(b_val[:, src]) for src in sources]
+    a_parts = [np.ascontiguousarray(a_val[:, tgt]) for tgt in targets]
+    for i, src in enumerate(sources):
+        for j, tgt in enumerate(targets):
+            total = np.abs(a_parts[j]).sum()
+            if total == 0.0:
+                continue
+            P_bar = nonneg_lasso_gram(
+                G[np.ix_(src, src)], C[np.ix_(src, tgt)], yy[tgt], lam=lam, tol=tol
+            ).coef
+            P = _rescale(P_bar, alpha[tgt], beta[src])
+            out[i, j] = np.abs(a_parts[j] - b_parts[i] @ P).sum() / total
+    return out
 
 
 # --------------------------------------------------------------------------------------
