@@ -372,3 +372,51 @@ def test_measure_hook_bad_output_is_refused() -> None:
             20.0,
             measure=lambda x, t: np.full_like(x, np.inf),
         )
+
+
+def test_observer_kernel_equals_the_numpy_formula_and_compiled_equals_python() -> None:
+    from neuromanip.control import pwm_kernels
+    from neuromanip.sim.jit import HAVE_NUMBA
+
+    cfg = PWMConfig()
+    rng = np.random.default_rng(3)
+    z, duty = rng.uniform(0, 0.8, (16, 8)), rng.uniform(0, 1, (16, 8))
+    prev, now = rng.uniform(-0.1, 2.0, (16, 8)), rng.uniform(-0.1, 2.0, (16, 8))
+    span = cfg.transformation_span_deg * DEG
+    xi_prev, xi_now = 1 - np.clip(prev / span, 0, 1), 1 - np.clip(now / span, 0, 1)
+    alpha = 1 - math.exp(-cfg.control_period_s / cfg.time_constant_s)
+    heating = duty / (1 - cfg.resistance_drop * xi_prev)
+    expected = np.maximum(z + alpha * (heating - z) + cfg.latent_duty * (xi_now - xi_prev), 0)
+    np.testing.assert_array_equal(observer_update(cfg, z, duty, prev, now), expected)
+    if not HAVE_NUMBA:
+        return
+    ctrl = _controller(batch=16)
+    ctrl.remaining_s = rng.choice([0.0, 0.013, 0.3], (16, 8))
+    ctrl.since_end_s = rng.uniform(0.2, 1.5, (16, 8))
+    ctrl.direction = rng.choice([-1, 1], (16, 8))
+    ctrl.reference_rad = rng.choice([0.0, 0.5], (16, 8))
+    ctrl.hold_duty = rng.uniform(0, 0.5, (16, 8))
+    ctrl.learned = rng.uniform(0, 1, (16, 8)) < 0.5
+    ctrl.onset_seen = rng.uniform(0, 1, (16, 8)) < 0.5
+    ctrl.settled_angle_rad = now + rng.normal(0, 0.01, (16, 8))
+    lower = ctrl.limits_rad[:, 0]
+    masks = [np.zeros((2, 16, 8), dtype=bool) for _ in range(5)]
+    args = (now, ctrl.reference_rad, lower, ctrl.remaining_s, ctrl.since_end_s, 0.4,
+            ctrl.learned, ctrl.settled_angle_rad, 0.005, ctrl.onset_seen, prev, ctrl.direction,
+            0.005)  # fmt: skip
+    flags = [
+        f(*args, *(m[i] for m in masks))
+        for i, f in enumerate((pwm_kernels.tick_masks, pwm_kernels.tick_masks.py_func))  # type: ignore[attr-defined]
+    ]
+    assert flags[0] == flags[1] == 7  # every kind of event occurs in this draw
+    for m in masks:
+        np.testing.assert_array_equal(m[0], m[1])
+    outs = []
+    for f in (pwm_kernels.tick_duty, pwm_kernels.tick_duty.py_func):  # type: ignore[attr-defined]
+        state = [a.copy() for a in (ctrl.remaining_s, ctrl.pulse_s, ctrl.since_end_s, z, prev)]
+        d = f(now, ctrl.reference_rad, lower, ctrl.direction, ctrl.hold_duty, *state,
+              0.02, 1.0, alpha, cfg.resistance_drop, cfg.latent_duty, span)  # fmt: skip
+        outs.append([d, *state])
+    for a, b in zip(*outs, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert 0.0 < float(outs[0][0].max()) <= 1.0

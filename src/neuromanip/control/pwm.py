@@ -71,6 +71,14 @@ from numpy.typing import ArrayLike, NDArray
 from torch import Tensor, nn
 
 from neuromanip.config import check_choice, check_range, knob
+from neuromanip.control.pwm_kernels import (
+    HOLD_EVENT,
+    ONSET,
+    SETTLED_NEW,
+    observer_array,
+    tick_duty,
+    tick_masks,
+)
 from neuromanip.errors import UserError
 from neuromanip.nets.generalised import GeneralisedNetwork, eq10_update
 from neuromanip.sim.sma_hand import SMAHand
@@ -104,6 +112,11 @@ N_EDGES = len(EDGE_KINDS)
 NetworkKind = Literal["generalised", "mlp"]
 
 
+def _clip01(x: FloatArray) -> FloatArray:
+    """``x`` clipped to [0, 1] (as ``np.clip``, at a fraction of its call overhead)."""
+    return np.minimum(np.maximum(x, 0.0), 1.0)
+
+
 def observer_constants(wire: WireConfig) -> dict[str, float]:
     """The observer's constants derived from a wire's datasheet values.
 
@@ -129,14 +142,19 @@ def observer_update(
 ) -> FloatArray:
     """One control period of the thermal observer (module notes): z in duty units of a hot
     wire, i.e. (T_wire − T_ambient) / ΔT₁ with ΔT₁ from ``observer_constants``."""
-    span = config.transformation_span_deg * DEG
-    xi_prev = 1.0 - np.clip(prev_angle_rad / span, 0.0, 1.0)
-    xi_now = 1.0 - np.clip(angle_rad / span, 0.0, 1.0)
+    arrays = np.broadcast_arrays(
+        *(np.asarray(v, dtype=np.float64) for v in (z, duty, prev_angle_rad, angle_rad))
+    )
+    z2, duty2, prev2, now2 = (np.ascontiguousarray(v).reshape(1, -1) for v in arrays)
+    out = observer_array(z2, duty2, prev2, now2, *_observer_args(config))
+    return out.reshape(arrays[0].shape)
+
+
+def _observer_args(config: PWMConfig) -> tuple[float, float, float, float]:
+    """(α = 1 − e^{−Δt/τ}, r, κ, θ_span rad): the observer's constants of ``config``."""
     alpha = 1.0 - math.exp(-config.control_period_s / config.time_constant_s)
-    # the mean power of the period over the hot wire's, then the first-order lag
-    heating = duty / (1.0 - config.resistance_drop * xi_prev)
-    # the latent heat: absorbed while ξ falls (the joint flexes), released while it rises
-    return np.maximum(z + alpha * (heating - z) + config.latent_duty * (xi_now - xi_prev), 0.0)
+    span = config.transformation_span_deg * DEG
+    return alpha, config.resistance_drop, config.latent_duty, span
 
 
 @dataclasses.dataclass(frozen=True)
@@ -362,7 +380,12 @@ class Controller(Protocol):
 
 
 def check_angles(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArray:
-    """``value`` broadcast to ``shape`` as float; NaN or infinite entries raise ``UserError``."""
+    """``value`` broadcast to ``shape`` as float (a copy); NaN or infinite entries raise
+    ``UserError``."""
+    if type(value) is np.ndarray and value.shape == shape and value.dtype == np.float64:
+        if not bool(np.isfinite(value).all()):
+            raise UserError(f"{name} contains NaN or infinite values")
+        return value.copy()
     arr = np.asarray(value, dtype=np.float64)
     try:
         arr = np.broadcast_to(arr, shape)
@@ -435,6 +458,9 @@ class PWMController:
         self.timing_high = (top, top, cfg.drive_range)
         self.timing_network, self.edge_network = self._build_networks()
         self.rule: Literal["eq10", "sgd"] = "eq10" if cfg.network == "generalised" else "sgd"
+        self._observer = _observer_args(cfg)
+        # step()'s masks: settled, newly settled, creep, droop, onset (scratch, per tick)
+        self._masks = np.zeros((5, batch, n_actuators), dtype=bool)
         self.reset()
 
     # -------------------------------------------------------------- networks
@@ -573,7 +599,7 @@ class PWMController:
 
     # -------------------------------------------------------------- evaluation helpers
     def _martensite_estimate(self, angle_rad: FloatArray) -> FloatArray:
-        return 1.0 - np.clip(angle_rad / self._span, 0.0, 1.0)
+        return 1.0 - _clip01(angle_rad / self._span)
 
     def edges(self, angle_rad: ArrayLike) -> FloatArray:
         """The four learned edges (duty units) at ``angle_rad`` (rad, broadcast to
@@ -781,17 +807,34 @@ class PWMController:
         """
         cfg = self.config
         angles = check_angles("angles_rad", angles_rad, self.shape)
-        active = self.reference_rad > self.limits_rad[:, 0]
-        pulse_over = self.remaining_s <= 0.0
-        settled = pulse_over & (self.since_end_s >= cfg.settle_s) & active
+        lower = self.limits_rad[:, 0]
+        settled, done, creep, droop, onset = self._masks  # all overwritten by tick_masks
+        flags = tick_masks(
+            angles,
+            self.reference_rad,
+            lower,
+            self.remaining_s,
+            self.since_end_s,
+            cfg.settle_s,
+            self.learned,
+            self.settled_angle_rad,
+            cfg.drift_deg * DEG,
+            self.onset_seen,
+            self.start_angle_rad,
+            self.direction,
+            cfg.onset_deg * DEG,
+            settled,
+            done,
+            creep,
+            droop,
+            onset,
+        )
         # 1. a settled move: the achieved angle trains the timing network (Eq. 10)
-        self._learn_moves(settled & ~self.learned, angles)
+        if flags & SETTLED_NEW:
+            self._learn_moves(done, angles)
         # 2. creep or droop while holding: the wire crossed an edge; move the hold inside
-        drift = np.where(settled, angles - self.settled_angle_rad, 0.0)
-        creep, droop = drift > cfg.drift_deg * DEG, drift < -cfg.drift_deg * DEG
-        events = settled & (creep | droop)
-        if events.any():
-            b, a = np.nonzero(events)
+        if flags & HOLD_EVENT:
+            b, a = np.nonzero(creep | droop)
             arrival = self.arrival[b, a]
             r = cfg.resistance_drop
             z_hold = self.hold_duty[b, a] / (1.0 - r * self._martensite_estimate(angles[b, a]))
@@ -814,14 +857,10 @@ class PWMController:
             need = late & off & (self.corrections_left > 0)
             self.corrections_left[need] -= 1
             self._start(need, angles, correction=True)
+            if need.any():  # a correction started: its onset is not due in this tick
+                onset &= ~need
         # 4. onset of motion: z there is the edge the move crossed
-        moving = self.remaining_s > 0.0
-        onset = (
-            moving
-            & ~self.onset_seen
-            & ((angles - self.start_angle_rad) * self.direction > cfg.onset_deg * DEG)
-        )
-        if onset.any():
+        if onset.any() if cfg.max_corrections else flags & ONSET:
             b, a = np.nonzero(onset)
             kind = self.kind[b, a]
             edge = np.where(kind == COLD, HEAT_DOWN, self._edge_of(kind, self.start_arrival[b, a]))
@@ -844,21 +883,23 @@ class PWMController:
                 self.remaining_s[b, a] = np.clip(rest, 0.0, cfg.max_move_s)
                 self.onset_drive[b, a] = drive
                 self.onset_pulse_s[b, a] = self.pulse_s[b, a]
-            moving = self.remaining_s > 0.0
-        # 5. duty: move duty (up) or off (down) for the pulse, the hold duty after it
-        frac = np.clip(self.remaining_s / cfg.control_period_s, 0.0, 1.0)
-        move = np.where(self.direction > 0, cfg.move_duty, 0.0)
-        duty = np.where(moving, frac * move + (1.0 - frac) * self.hold_duty, self.hold_duty)
-        duty = np.where(active | moving, duty, 0.0)
-        # 6. bookkeeping and the thermal observer
-        used = np.minimum(self.remaining_s, cfg.control_period_s)
-        self.pulse_s = np.where(moving, self.pulse_s + used, self.pulse_s)
-        self.since_end_s = np.where(
-            moving, cfg.control_period_s - used, self.since_end_s + cfg.control_period_s
+        # 5. duty: move duty (up) or off (down) for the pulse, the hold duty after it;
+        # 6. bookkeeping of the pulse and the thermal observer (in place)
+        duty = tick_duty(
+            angles,
+            self.reference_rad,
+            lower,
+            self.direction,
+            self.hold_duty,
+            self.remaining_s,
+            self.pulse_s,
+            self.since_end_s,
+            self.z,
+            self.prev_angle_rad,
+            cfg.control_period_s,
+            cfg.move_duty,
+            *self._observer,
         )
-        self.remaining_s = np.maximum(self.remaining_s - cfg.control_period_s, 0.0)
-        self.z = observer_update(cfg, self.z, duty, self.prev_angle_rad, angles)
-        self.prev_angle_rad = angles
         return duty
 
 
@@ -1006,7 +1047,7 @@ def run_control(
             duty = controller.step(seen)
             angles = hand.advance(duty, amb, n_sub)
             t += period
-            amb_sum += float(np.mean(amb))
+            amb_sum += amb if isinstance(amb, float) else float(np.mean(amb))
             outside = np.abs(angles - ref) > band
             last_out = np.where(outside, (k + 1) * period, last_out)
             if record:

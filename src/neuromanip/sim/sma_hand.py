@@ -238,6 +238,17 @@ def tendon_tension(xi: float, pulled_rad: float, c: TendonConstants) -> float:
 
 
 @njit(cache=True)
+def _valid_drive(duty: FloatArray, ambient_c: FloatArray) -> bool:
+    """Every duty in [0, 1] and every ambient in [-100, 1000] C (NaN fails), as
+    ``sma_wire.check_duty`` / ``check_temperature`` demand."""
+    for b in range(duty.shape[0]):
+        for a in range(duty.shape[1]):
+            if not (0.0 <= duty[b, a] <= 1.0 and -100.0 <= ambient_c[b, a] <= 1000.0):
+                return False
+    return True
+
+
+@njit(cache=True)
 def _advance_kernel(
     n_steps: int,
     duty: FloatArray,
@@ -251,12 +262,15 @@ def _advance_kernel(
     pair_pulled: NDArray[np.int64],
     c: TendonConstants,
     k: WireConstants,
-) -> None:
+) -> bool:
     """``n_steps`` thermal steps of every hand, in place. ``duty``, ``ambient_c``,
     ``tension``: (batch, n_act); ``wire``: the wire state matrix (rows
     ``sma_wire.STATE_ROWS``, batch·n_act columns); ``theta``, ``omega``: (batch,
     n_dyn); ``joints`` rows: stiffness diagonal, preload, inertia, damping divisor, lower
-    and upper limit (6, n_dyn)."""
+    and upper limit (6, n_dyn). Returns False, changing nothing, if a duty or an ambient is
+    out of range (``_valid_drive``)."""
+    if not _valid_drive(duty, ambient_c):
+        return False
     batch, n_dyn = theta.shape
     n_act = c.n_act
     torque = np.empty(n_dyn)
@@ -288,6 +302,25 @@ def _advance_kernel(
                     omega[b, j] = w * (1.0 if clipped == t_new else 0.0)
                     theta[b, j] = clipped
             time_s[b] = time_s[b] + k.dt
+    return True
+
+
+def _field(
+    value: ArrayLike, shape: tuple[int, ...], *, per_hand: bool = False
+) -> FloatArray | None:
+    """``value`` as a C-contiguous float64 array of ``shape`` (no copy when it is one
+    already); ``per_hand``: a 1-D value is one per hand (batch,). None if it does not fit."""
+    if type(value) is np.ndarray and value.shape == shape and value.dtype == np.float64:
+        return value if value.flags.c_contiguous else np.ascontiguousarray(value)
+    if isinstance(value, float | int):
+        return np.full(shape, float(value))
+    arr = np.asarray(value, dtype=np.float64)
+    if per_hand and arr.ndim == 1:
+        arr = arr[:, None]
+    try:
+        return np.ascontiguousarray(np.broadcast_to(arr, shape))
+    except ValueError:
+        return None
 
 
 class SMAHand:
@@ -503,22 +536,16 @@ class SMAHand:
             raise UserError(f"n_steps={n_steps!r} must be an integer of at least 1")
         n_steps = int(n_steps)
         shape = self.wires.shape
-        duty_arr = np.asarray(check_duty(duty), dtype=np.float64)
-        amb = np.asarray(check_temperature("ambient_c", ambient_c), dtype=np.float64)
-        if amb.ndim == 1:
-            amb = amb[:, None]
-        try:
-            duty_arr = np.ascontiguousarray(np.broadcast_to(duty_arr, shape))
-            amb = np.ascontiguousarray(np.broadcast_to(amb, shape))
-        except ValueError:
+        duty_arr, amb = _field(duty, shape), _field(ambient_c, shape, per_hand=True)
+        if duty_arr is None or amb is None:
             raise UserError(
-                f"duty {duty_arr.shape} and ambient_c {amb.shape} must broadcast to "
-                f"(batch, n_actuators) = {shape}"
-            ) from None
+                f"duty {np.shape(duty)} and ambient_c {np.shape(ambient_c)} must broadcast to "
+                f"(batch, n_actuators) = {shape} (ambient_c may also be (batch,))"
+            )
         wire = self.wires.state.copy()  # arrays handed out before keep their values
         theta, omega = self.angle_rad.copy(), self.velocity_rad_s.copy()
         tension, time_s = self.tension_n.copy(), self.time_s.copy()
-        _advance_kernel(
+        valid = _advance_kernel(
             n_steps,
             duty_arr,
             amb,
@@ -532,6 +559,10 @@ class SMAHand:
             self._tendon,
             self.wires.constants,
         )
+        if not valid:  # nothing changed; name the bad value
+            check_duty(duty_arr)
+            check_temperature("ambient_c", amb)
+            raise UserError("duty must lie in [0, 1] and ambient_c in [-100, 1000] C")
         self.wires.state = wire
         self.angle_rad, self.velocity_rad_s = theta, omega
         self.tension_n, self.time_s = tension, time_s
