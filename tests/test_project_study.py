@@ -32,7 +32,6 @@ from neuromanip.studies.project_reuse import (
     _welch,
     choose_layers,
     transplant,
-    transplant_first_layer,
 )
 
 

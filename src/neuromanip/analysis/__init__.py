@@ -6,6 +6,8 @@ Pipeline for one ensemble member: :func:`record_activations` → :func:`episode_
 :func:`prune_member` runs it in one call.
 """
 
+from neuromanip.analysis.cka import layer_cka as layer_cka
+from neuromanip.analysis.cka import linear_cka as linear_cka
 from neuromanip.analysis.clustering import cluster_tree as cluster_tree
 from neuromanip.analysis.clustering import mean_cluster_distance as mean_cluster_distance
 from neuromanip.analysis.clustering import node_distances as node_distances
@@ -21,6 +23,11 @@ from neuromanip.analysis.merge import fold_layers as fold_layers
 from neuromanip.analysis.merge import member_network as member_network
 from neuromanip.analysis.merge import merge_member as merge_member
 from neuromanip.analysis.merge import prune_member as prune_member
+from neuromanip.analysis.projection import layer_errors as layer_errors
+from neuromanip.analysis.projection import layer_projection as layer_projection
+from neuromanip.analysis.projection import project as project
+from neuromanip.analysis.projection import projection_metrics as projection_metrics
+from neuromanip.analysis.projection import transform_observations as transform_observations
 from neuromanip.analysis.recording import episode_activations as episode_activations
 from neuromanip.analysis.recording import layer_maxima as layer_maxima
 from neuromanip.analysis.recording import record_activations as record_activations
@@ -28,10 +35,3 @@ from neuromanip.analysis.sampling import record_policy_activations as record_pol
 from neuromanip.analysis.sampling import (
     sample_episode_observations as sample_episode_observations,
 )
-from neuromanip.analysis.cka import layer_cka as layer_cka
-from neuromanip.analysis.cka import linear_cka as linear_cka
-from neuromanip.analysis.projection import layer_errors as layer_errors
-from neuromanip.analysis.projection import layer_projection as layer_projection
-from neuromanip.analysis.projection import project as project
-from neuromanip.analysis.projection import projection_metrics as projection_metrics
-from neuromanip.analysis.projection import transform_observations as transform_observations
