@@ -124,6 +124,13 @@ def test_results_keys_are_present_and_consistent(finished: tuple[Path, dict[str,
     taus = [row["tau"] for row in on_disk["sweep"]]
     assert taus == [0.0, 0.5]
     assert on_disk["sweep"][0]["networks"] == on_disk["steps"][0]["networks"]
+    # τ = 0: exactly the silent neurons go, and the paired accuracy does not change.
+    zero = on_disk["sweep"][0]
+    assert zero["neurons_removed"] == zero["silent_neurons"] > 0
+    assert zero["accuracy_change"] == 0.0
+    spent = [r["episodes_retrained"] for r in zero["networks"]]
+    assert zero["episodes_retrained"] == np.mean(spent)
+    assert on_disk["sweep"][1]["neurons_removed"] > on_disk["sweep"][1]["silent_neurons"]
     assert on_disk["sweep"][1]["total_neurons"] < on_disk["sweep"][0]["total_neurons"]
     merged = on_disk["sweep"][1]["networks"]
     assert any(
