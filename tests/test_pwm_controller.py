@@ -420,3 +420,27 @@ def test_observer_kernel_equals_the_numpy_formula_and_compiled_equals_python() -
     for a, b in zip(*outs, strict=True):
         np.testing.assert_array_equal(a, b)
     assert 0.0 < float(outs[0][0].max()) <= 1.0
+
+
+def test_pwm_and_pid_share_the_actuator_setup() -> None:
+    from neuromanip.control.actuators import actuator_setup
+
+    hand = SMAHand()
+    pwm = _controller()
+    pid = PIDController(
+        batch=1, limits_rad=hand.actuated_limits_rad, actuator_names=hand.actuator_names
+    )
+    np.testing.assert_array_equal(pwm.limits_rad, pid.limits_rad)
+    assert pwm.actuator_names == pid.actuator_names == hand.actuator_names
+    default = actuator_setup(2, 3, None, None, default_upper_rad=1.5)
+    assert default.shape == (2, 3) and default.names == ("actuator0", "actuator1", "actuator2")
+    np.testing.assert_array_equal(default.limits_rad, [[0.0, 1.5]] * 3)
+    for kwargs, match in (
+        ({"batch": 0}, "batch"),
+        ({"n_actuators": 0}, "n_actuators"),
+        ({"limits_rad": np.zeros((7, 2))}, "limits_rad"),
+        ({"actuator_names": ("a", "b")}, "actuator_names"),
+    ):
+        for cls in (PWMController, PIDController):
+            with pytest.raises(UserError, match=match):
+                cls(**kwargs)  # type: ignore[arg-type]

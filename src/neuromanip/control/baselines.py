@@ -22,15 +22,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from neuromanip.config import check_range, knob, with_overrides
-from neuromanip.control.pwm import (
-    DEG,
-    FloatArray,
-    PWMConfig,
-    PWMController,
-    check_angles,
-    check_reference,
-)
-from neuromanip.errors import UserError
+from neuromanip.control.actuators import actuator_setup, check_angles, check_reference
+from neuromanip.control.pwm import DEG, FloatArray, PWMConfig, PWMController
 
 
 @dataclasses.dataclass(frozen=True)
@@ -72,25 +65,11 @@ class PIDController:
         actuator_names: Sequence[str] | None = None,
     ) -> None:
         self.config = config if config is not None else PIDConfig()
-        if not (isinstance(batch, int) and batch >= 1):
-            raise UserError(f"batch={batch!r} must be a positive integer")
-        if not (isinstance(n_actuators, int) and n_actuators >= 1):
-            raise UserError(f"n_actuators={n_actuators!r} must be a positive integer")
+        setup = actuator_setup(
+            batch, n_actuators, limits_rad, actuator_names, default_upper_rad=math.radians(100.0)
+        )
         self.batch, self.n_actuators = batch, n_actuators
-        self.shape = (batch, n_actuators)
-        lim = (
-            np.array([[0.0, math.radians(100.0)]] * n_actuators)
-            if limits_rad is None
-            else np.asarray(limits_rad, dtype=np.float64)
-        )
-        if lim.shape != (n_actuators, 2):
-            raise UserError(f"limits_rad must have shape ({n_actuators}, 2), got {lim.shape}")
-        self.limits_rad = lim
-        self.actuator_names = (
-            tuple(actuator_names)
-            if actuator_names
-            else tuple(f"actuator{a}" for a in range(n_actuators))
-        )
+        self.shape, self.limits_rad, self.actuator_names = setup
         self.reset()
 
     def reset(self) -> None:

@@ -71,6 +71,7 @@ from numpy.typing import ArrayLike, NDArray
 from torch import Tensor, nn
 
 from neuromanip.config import check_choice, check_range, knob
+from neuromanip.control.actuators import actuator_setup, check_angles, check_reference
 from neuromanip.control.pwm_kernels import (
     HOLD_EVENT,
     ONSET,
@@ -379,39 +380,6 @@ class Controller(Protocol):
         """Duty (0–1) for the next control period from the measured angles (rad)."""
 
 
-def check_angles(name: str, value: ArrayLike, shape: tuple[int, int]) -> FloatArray:
-    """``value`` broadcast to ``shape`` as float (a copy); NaN or infinite entries raise
-    ``UserError``."""
-    if type(value) is np.ndarray and value.shape == shape and value.dtype == np.float64:
-        if not bool(np.isfinite(value).all()):
-            raise UserError(f"{name} contains NaN or infinite values")
-        return value.copy()
-    arr = np.asarray(value, dtype=np.float64)
-    try:
-        arr = np.broadcast_to(arr, shape)
-    except ValueError:
-        raise UserError(f"{name} must broadcast to shape {shape}, got {arr.shape}") from None
-    if not bool(np.isfinite(arr).all()):
-        raise UserError(f"{name} contains NaN or infinite values")
-    return np.array(arr)
-
-
-def check_reference(
-    reference_rad: ArrayLike, limits_rad: FloatArray, shape: tuple[int, int], names: Sequence[str]
-) -> FloatArray:
-    """References inside each actuator's joint limits, else ``UserError`` naming it."""
-    ref = check_angles("reference", reference_rad, shape)
-    lo, hi = limits_rad[:, 0], limits_rad[:, 1]
-    ok = (ref >= lo) & (ref <= hi)
-    if not bool(ok.all()):
-        b, a = np.argwhere(~ok)[0]
-        raise UserError(
-            f"reference {math.degrees(float(ref[b, a])):.6g} deg for actuator {names[a]!r} is "
-            f"outside its joint limits [{math.degrees(lo[a]):.6g}, {math.degrees(hi[a]):.6g}] deg"
-        )
-    return ref
-
-
 class PWMController:
     """The seed's two-duty PWM controller for ``batch`` × ``n_actuators`` wires.
 
@@ -432,26 +400,12 @@ class PWMController:
         actuator_names: Sequence[str] | None = None,
     ) -> None:
         self.config = cfg = config if config is not None else PWMConfig()
-        if not (isinstance(batch, int) and batch >= 1):
-            raise UserError(f"batch={batch!r} must be a positive integer")
-        if not (isinstance(n_actuators, int) and n_actuators >= 1):
-            raise UserError(f"n_actuators={n_actuators!r} must be a positive integer")
-        self.batch, self.n_actuators = batch, n_actuators
-        self.shape = (batch, n_actuators)
         top = cfg.max_angle_deg * DEG
-        lim = (
-            np.array([[0.0, top]] * n_actuators)
-            if limits_rad is None
-            else np.asarray(limits_rad, dtype=np.float64)
+        setup = actuator_setup(
+            batch, n_actuators, limits_rad, actuator_names, default_upper_rad=top
         )
-        if lim.shape != (n_actuators, 2):
-            raise UserError(f"limits_rad must have shape ({n_actuators}, 2), got {lim.shape}")
-        self.limits_rad = lim
-        self.actuator_names = (
-            tuple(actuator_names)
-            if actuator_names
-            else tuple(f"actuator{a}" for a in range(n_actuators))
-        )
+        self.batch, self.n_actuators = batch, n_actuators
+        self.shape, self.limits_rad, self.actuator_names = setup
         self.learning = True
         self._span = cfg.transformation_span_deg * DEG
         self.timing_low = (0.0, 0.0, -cfg.drive_range)
