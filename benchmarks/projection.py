@@ -18,14 +18,23 @@ all M (it is a loop over independent targets); ``--sklearn-targets 0`` fits all.
 Objective differences are relative, (ours − sklearn) / sklearn, over the fitted targets:
 negative means ours is lower.
 
-    .venv/bin/python benchmarks/projection_lasso.py            # N=18000, K=M=256, ~30 s
-    .venv/bin/python benchmarks/projection_lasso.py --k 300 --m 300 --sklearn-targets 0
+The issue's goal (``benchmarks/projection.py``): K = M = 300, N = 18,000, objective equal
+to sklearn's to 1e-6 relative and >= 20x faster than sklearn fitted target by target. The
+verdict compares with the *default*-tolerance sklearn fit (its usual use, and the fastest
+of the three); the matched-tolerance rows show the objective agreement. Results go to
+``benchmarks/results/projection.json`` with the load average.
+
+    .venv/bin/python benchmarks/projection.py                       # sklearn on 30 targets
+    .venv/bin/python benchmarks/projection.py --sklearn-targets 0   # sklearn on all 300
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import time
+from pathlib import Path
 
 import numpy as np
 from sklearn.linear_model import Lasso
@@ -70,12 +79,12 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--episodes", type=int, default=300, help="sample episodes")
     parser.add_argument("--steps", type=int, default=60, help="steps per episode")
-    parser.add_argument("--k", type=int, default=256, help="source neurons K")
-    parser.add_argument("--m", type=int, default=256, help="target neurons M")
+    parser.add_argument("--k", type=int, default=300, help="source neurons K")
+    parser.add_argument("--m", type=int, default=300, help="target neurons M")
     parser.add_argument("--lam", type=float, default=50.0, help="Eq. 5 λ (paper: 50)")
     parser.add_argument("--tol", type=float, default=1e-9, help="our relative gap tolerance")
     parser.add_argument(
-        "--sklearn-targets", type=int, default=16, help="targets sklearn fits (0: all M)"
+        "--sklearn-targets", type=int, default=30, help="targets sklearn fits (0: all M)"
     )
     parser.add_argument("--threads", type=int, default=1, help="BLAS threads for both")
     parser.add_argument("--seed", type=int, default=0)
@@ -124,6 +133,45 @@ def main() -> None:
     )
     for name, seconds, worst, best in rows:
         print(f"{name:<10}{seconds:>10.2f}{seconds / t_ours:>9.1f}x{worst:>15.2e}{best:>15.2e}")
+    by_name = {name: (seconds, worst, best) for name, seconds, worst, best in rows}
+    # Objective agreement: against the matched-tolerance fit, |relative difference|.
+    agreement = max(abs(by_name["matched"][1]), abs(by_name["matched"][2]))
+    speedup = by_name["default"][0] / t_ours
+    verdict = {
+        "objective_rel_diff_max": agreement,
+        "objective_goal": 1e-6,
+        "objective_ok": agreement <= 1e-6,
+        "speedup_vs_default_sklearn": speedup,
+        "speedup_vs_matched_sklearn": by_name["matched"][0] / t_ours,
+        "speedup_vs_gram_sklearn": by_name["gram"][0] / t_ours,
+        "speedup_goal": 20.0,
+        "speedup_ok": speedup >= 20.0,
+    }
+    print(
+        f"goal: objective within 1e-6 ({agreement:.1e}: {verdict['objective_ok']}), "
+        f">= 20x faster than default sklearn ({speedup:.0f}x: {verdict['speedup_ok']})"
+    )
+    record = {
+        "N": n,
+        "K": args.k,
+        "M": args.m,
+        "lam": args.lam,
+        "sklearn_alpha": args.lam / n,
+        "threads": args.threads,
+        "sklearn_targets_fitted": fitted,
+        "sklearn_times_extrapolated_by": scale,
+        "ours_s": t_ours,
+        "ours_sweeps": ours.sweeps,
+        "ours_converged": ours.converged,
+        "sklearn": {
+            name: {"s": s_, "rel_diff_max": w, "rel_diff_min": b} for name, s_, w, b in rows
+        },
+        **verdict,
+        "load_average_1_5_15": list(os.getloadavg()),
+    }
+    out = Path(__file__).parent / "results" / "projection.json"
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(f"wrote {out}")
 
 
 if __name__ == "__main__":

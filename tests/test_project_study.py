@@ -31,6 +31,7 @@ from neuromanip.studies.project_reuse import (
     _t_interval,
     _welch,
     choose_layers,
+    reuse_progress,
     transplant,
 )
 
@@ -159,6 +160,8 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     assert saved["reflexive"]["greedy_normalized_error"]["mean"] == 0.0
     assert len(saved["cells"]["3-2"]["layer_projection"]) == 6
     assert saved["reuse"]["scratch_episodes_mean"] > 0
+    progress = reuse_progress(out, config)
+    assert progress["validations"] >= 1 and len(progress["best_episodes_to_validate"]) == 2
     figures = {p.name for p in (out / "figures").iterdir()}
     assert {"fig6b_mappings.png", "fig7_layer_projections.svg", "reuse_cka.png"} <= figures
     stamps = {p: p.stat().st_mtime_ns for p in (out / "mappings").iterdir()}
@@ -167,6 +170,9 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     assert again["cells"] == results["cells"]
     with pytest.raises(UserError, match="options differ"):
         run_study(out, _smoke(lam=5.0))
+    # The reuse settings may change on resume; the projections are reused.
+    resized = run_study(out, _smoke(reuse=False), figures=False)
+    assert resized["cells"] == results["cells"] and "reuse" not in resized
 
 
 @pytest.mark.parametrize(

@@ -321,7 +321,7 @@ def nonneg_lasso(
 
     Scikit-learn's ``Lasso(positive=True, fit_intercept=False)`` minimises
     (1/(2N))‖y − Xw‖² + α‖w‖₁ = (1/N)·[½‖y − Xw‖² + (αN)‖w‖₁], so it has the same
-    minimiser for α = λ / N (``benchmarks/projection_lasso.py`` compares the two).
+    minimiser for α = λ / N (``benchmarks/projection.py`` compares the two).
     Columns of X that are all zero (G_kk = 0) keep p_k = 0. Warns (``RuntimeWarning``)
     when ``max_sweeps`` is reached before every target converged.
     """

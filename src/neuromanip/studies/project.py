@@ -17,9 +17,10 @@ Procedure (``neuromanip reach project``):
    * greedy (Eq. 2 nearest source, distances over the fit episodes);
    * the same linear / greedy map from the random baselines of arm a;
    * for 3-3-style a = b pairs also λ ∈ ``benchmark_lambdas`` (Figure 6A);
-   * layer-wise: Eq. 9 𝒫 (6 × 6) of the all-to-all linear P, the Ē of a projection fit
-     from source layer i alone to target layer j alone (Figure 6C table), and linear CKA
-     of the two layers (:mod:`neuromanip.analysis.cka`, beyond the paper).
+   * layer-wise: Eq. 9 𝒫 (6 × 6) of the all-to-all linear P and linear CKA of every layer
+     pair (:mod:`neuromanip.analysis.cka`, beyond the paper); on the a-a cells and the
+     reuse experiment's cell also the Ē of a projection fit from source layer i alone
+     to target layer j alone (Figure 6C table; 36 fits per mapping, so not everywhere).
    Metrics Ē, S, C (Eq. 6-8) are evaluated on X^V. Mappings of a network onto itself
    (reflexive) are reported apart: the a-a cells average the M(M-1) other pairs (the
    paper's 25 per cell included its 5 reflexive ones, which would pull 3-3 towards 0).
@@ -115,6 +116,12 @@ class ProjectConfig:
     reuse_source_joints: int = knob(4, "arm whose pruned network donates the layers")
     reuse_seeds: int = knob(5, "training seeds per reuse condition")
     reuse_budget_episodes: int = knob(40_000, "training episodes before a reuse run is censored")
+    arm_networks: tuple[tuple[int, int], ...] = knob(
+        (), "(joints, M) pairs: a different network count for single arms"
+    )
+    arm_budget_episodes: tuple[tuple[int, int], ...] = knob(
+        (), "(joints, episodes) pairs: a different training budget for single arms"
+    )
     include_unvalidated: bool = knob(
         False, "also use networks that never passed validation (paper: validated only)"
     )
@@ -132,6 +139,11 @@ class ProjectConfig:
             )
         object.__setattr__(self, "joints", joints)
         object.__setattr__(self, "dqn_overrides", tuple((str(k), v) for k, v in self.dqn_overrides))
+        for name in ("arm_networks", "arm_budget_episodes"):
+            pairs = tuple((int(k), int(v)) for k, v in getattr(self, name))
+            if any(k not in joints for k, _ in pairs):
+                raise UserError(f"{name}: {pairs!r}; every joint count must be in --joints")
+            object.__setattr__(self, name, pairs)
         object.__setattr__(self, "lam", float(self.lam))
         object.__setattr__(self, "tau", float(self.tau))
         object.__setattr__(
@@ -157,7 +169,8 @@ class ProjectConfig:
             )
         # The configurations below validate the remaining fields.
         self.prune_config()
-        self.dqn_config()
+        for n in joints:
+            self.dqn_config(n)
 
     def prune_config(self) -> PruneConfig:
         """The pruning study's configuration for every arm (layer removal off)."""
@@ -171,13 +184,13 @@ class ProjectConfig:
             include_unvalidated=self.include_unvalidated,
         )
 
-    def dqn_config(self) -> DQNConfig:
-        """The training configuration of every arm's networks."""
+    def dqn_config(self, n_joints: int) -> DQNConfig:
+        """The training configuration of one arm's networks."""
         return DQNConfig(
             width=self.width,
-            networks=self.networks,
+            networks=dict(self.arm_networks).get(n_joints, self.networks),
             seed=self.seed,
-            budget_episodes=self.budget_episodes,
+            budget_episodes=dict(self.arm_budget_episodes).get(n_joints, self.budget_episodes),
             **dict(self.dqn_overrides),
         )
 
@@ -201,8 +214,15 @@ SCALES: dict[str, dict[str, Any]] = {
         "benchmark_lambdas": (),
         "reuse": False,
     },
-    # What the README reports: M = 3 (M = 5 did not fit the session; see the README).
-    "full": {"networks": 3, "budget_episodes": 70_000},
+    # What the README reports: M = 3 on the 3- and 4-joint arms, and on the 2-joint arm
+    # (43k episodes per network) the one network of the reach part (seed 0, adopted);
+    # M = 5 everywhere did not fit the session (see the README).
+    "full": {
+        "networks": 3,
+        "budget_episodes": 70_000,
+        "arm_networks": ((2, 1),),
+        "arm_budget_episodes": ((2, DQNConfig.budget_episodes),),
+    },
     "paper": {"networks": 5, "budget_episodes": 70_000},
 }
 
@@ -269,7 +289,7 @@ def arm_networks(
 ) -> ArmNetworks:
     """Train (or reuse) and prune the networks of one arm; build its random baselines."""
     arm = config.arm_config(n_joints)
-    dqn = config.dqn_config()
+    dqn = config.dqn_config(n_joints)
     folder = prune_folder(out, n_joints)
     if trained is not None:
         folder.mkdir(parents=True, exist_ok=True)
@@ -296,7 +316,7 @@ def arm_networks(
             3 * n_joints,
             seeds=[derived_seed(config.seed, n_joints, _RANDOM_NET, r)],
         )
-        for r in range(config.networks)
+        for r in range(dqn.networks)
     ]
     return ArmNetworks(n_joints, ids, nets, random, mean_widths, results)
 
@@ -413,7 +433,8 @@ def map_pair(
         record["layer_cka"] = layer_cka(
             B_val, inputs.A_val, x_layers=src_l, y_layers=tgt_l
         ).tolist()
-        if config.layerwise_errors:
+        reuse_cell = (a, b) == (config.reuse_source_joints, config.reuse_target_joints)
+        if config.layerwise_errors and (a == b or reuse_cell):  # Fig. 6C; CKA comparison
             record["layer_error"] = layer_errors(
                 inputs.A_fit[rows],
                 B_fit[rows],
@@ -531,7 +552,7 @@ def run_study(
     start = time.perf_counter()
     arms: dict[int, ArmNetworks] = {}
     for n in config.joints:
-        say(f"arm with {n} joints: training and pruning {config.networks} network(s)")
+        say(f"arm with {n} joints: training and pruning {config.dqn_config(n).networks} network(s)")
         arms[n] = arm_networks(folder, config, n, trained=(trained or {}).get(n), log=log)
     cells: dict[str, dict[str, Any]] = {}
     reflexive: list[dict[str, Any]] = []
@@ -554,11 +575,15 @@ def run_study(
     random_summary = {key: summarise_cell(c["records"]) for key, c in sorted(random_cells.items())}
     reflexive_summary = summarise_cell(reflexive) if reflexive else None
     results = _results(config, arms, summary, random_summary, reflexive_summary)
-    if config.reuse:
+    results["wall_s"] = time.perf_counter() - start
+    if config.reuse:  # the projections first, so they are on disk while reuse trains
+        results["reuse_done"] = False
+        atomic_write_json(folder / "results.json", results)
         say("reuse experiment")
         results["reuse"] = run_reuse(folder, config, arms, log=log)
         results.update({f"reuse_{k}": v for k, v in results["reuse"].items() if _is_scalar(v)})
-    results["wall_s"] = time.perf_counter() - start
+        results["reuse_done"] = True
+        results["wall_s"] = time.perf_counter() - start
     atomic_write_json(folder / "results.json", results)
     if figures:
         project_figures.draw_all(results, folder / "figures")
@@ -576,9 +601,12 @@ def _claim(folder: Path, config: ProjectConfig) -> None:
             f"--out: {str(folder)!r} is not empty and holds no projection study; "
             "choose an empty or new folder"
         )
+    # The reuse settings do not change the projections: a study may be resumed with the
+    # reuse experiment switched on or resized (reuse/train guards its own configuration).
+    claimed = {k: v for k, v in to_jsonable(config).items() if not k.startswith("reuse")}
     open_run_folder(
         folder,
-        {"project": to_jsonable(config)},
+        {"project": claimed},
         resume=True,
         config_name="study.json",
         what="projection study",

@@ -300,3 +300,43 @@ def _summary(
         result["cka_worst_layer"] = int(np.nanargmin(cka_diag)) + 1
     result["conditions"] = {c: layers[c] for c in CONDITIONS}
     return result
+
+
+def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
+    """What an unfinished reuse training shows so far (read from ``reuse/train``).
+
+    Per condition: networks validated, episodes to validate (None: not yet), and the mean
+    validation successes (of 300) at the last validation, with its 95 % t interval.
+    """
+    from neuromanip.runs import read_jsonl
+
+    lines = [
+        r
+        for r in read_jsonl(out / "reuse" / "train" / "metrics.jsonl")
+        if "validation_successes" in r
+    ]
+    if not lines:
+        return {"validations": 0}
+    seeds = config.reuse_seeds
+    table = np.array([r["validation_successes"] for r in lines], dtype=np.float64)
+    episodes = np.array([r["episodes"] for r in lines])
+    from neuromanip.rl.validation import required_successes
+
+    passed = table >= required_successes()
+    result: dict[str, Any] = {"validations": len(lines), "episodes_so_far": int(episodes[-1])}
+    for c, condition in enumerate(CONDITIONS):
+        cols = range(c * seeds, (c + 1) * seeds)
+        first = [
+            int(episodes[np.argmax(passed[:, k])]) if passed[:, k].any() else None for k in cols
+        ]
+        last = table[-1, c * seeds : (c + 1) * seeds]
+        lo, hi = _t_interval(last)
+        result[f"{condition}_validated"] = int(sum(e is not None for e in first))
+        result[f"{condition}_episodes_to_validate"] = first
+        result[f"{condition}_last_successes_mean"] = float(last.mean())
+        result[f"{condition}_last_successes_ci95"] = [lo, hi]
+        # Area under the validation curve (mean successes over all validations so far).
+        result[f"{condition}_mean_successes_over_training"] = float(
+            table[:, c * seeds : (c + 1) * seeds].mean()
+        )
+    return result
