@@ -175,11 +175,13 @@ def test_parser_never_fails_other_than_protocol_error(obj: Any) -> None:
 
 # ---------------------------------------------------------------------------- the slave
 def test_slave_clock_controller_and_references() -> None:
-    from neuromanip.tele.slave import PIDutyController, SlaveHand, make_controller
+    from neuromanip.tele.controller import PWMDutyController
+    from neuromanip.tele.slave import PIDutyController, SlaveConfig, SlaveHand
 
-    slave = SlaveHand()
-    assert isinstance(slave.controller, PIDutyController)  # until neuromanip.control has one
-    assert make_controller(slave.hand).name == "placeholder-pi"
+    assert isinstance(SlaveHand().controller, PWMDutyController)  # the default
+    slave = SlaveHand(SlaveConfig(controller="pi"))
+    assert isinstance(slave.controller, PIDutyController)
+    assert slave.describe()["controller"] == "pi (baseline)"
     assert slave.advance_to(0.0105) == 10 and slave.steps == 10  # whole 1 ms steps only
     assert slave.advance_to(0.0109) == 0
     assert slave.advance_to(5.0) == 20  # at most max_catch_up_s (20 ms) per call
@@ -197,6 +199,11 @@ def test_slave_clock_controller_and_references() -> None:
     for _ in range(100):  # saturated at full duty: the integral must not wind up
         assert pi.duty(np.array([1.5]), np.array([0.0]), ambient_c=20.0, dt_s=0.02)[0] == 1.0
     assert pi.integral[0] == 0.0
+    # the PWM controller: a move at full duty (Fig. 8's maximum speed) on the one wire
+    pwm = SlaveHand()
+    pwm.set_reference({JOINT_NAMES.index("index.mcp"): 1.0})
+    pwm.advance_to(0.1)
+    assert pwm.duty[a] == 1.0 and pwm.duty[np.arange(8) != a].max() == 0.0
 
 
 # ---------------------------------------------------------------------------- the server
@@ -585,6 +592,9 @@ def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
     assert 150 <= results["update_hz"] <= 210  # publish_hz 200
     assert results["latency_ms_p50"] < results["latency_ms_p99"] < 100
     assert 0 < results["tracking_rmse_deg"] < 60
+    assert results["controller"] == "sma-pwm (generalised, prior)"
+    assert results["feedback"] == "truth" and results["feedback_missing_fraction"] == 0.0
+    assert 0.9 < results["sim_to_wall_ratio"] < 1.1  # the hand ran in real time
     lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == results["states_received"]
     assert (tmp_path / "run" / "figures" / "tracking.png").stat().st_size > 0
@@ -595,3 +605,12 @@ def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
     assert bad.exit_code == 2 and "cannot read" in bad.output
     bad = runner.invoke(app, ["tele", "serve", "--host", "0.0.0.0", "--port", "0"])
     assert bad.exit_code == 2 and "requires --token" in bad.output
+    for args, message in (
+        (["--controller", "pid"], "--controller 'pid' is not allowed"),
+        (["--feedback", "eyes"], "--feedback 'eyes' is not allowed"),
+        (["--controller-state", str(tmp_path / "none.safetensors")], "does not exist"),
+        (["--controller", "pi", "--controller-state", str(scenario)], "only used with"),
+    ):
+        argv = ["tele", "--local", "--scenario", str(scenario), "--out", str(tmp_path / "x")]
+        bad = runner.invoke(app, argv + args)
+        assert bad.exit_code == 2 and message in bad.output, bad.output

@@ -24,10 +24,30 @@ import typer
 
 from neuromanip.config import doc_of
 from neuromanip.errors import UserError
+from neuromanip.tele.controller import PWMAdapterConfig
 from neuromanip.tele.server import ServerConfig, is_loopback
 from neuromanip.tele.slave import SlaveConfig
 
 TOKEN_ENV = "NEUROMANIP_TELE_TOKEN"
+
+ControllerOption = Annotated[
+    str, typer.Option(help="the slave's controller: " + doc_of(SlaveConfig, "controller"))
+]
+ControllerStateOption = Annotated[
+    Path | None,
+    typer.Option(help=doc_of(SlaveConfig, "controller_state") + " (with --controller pwm)"),
+]
+MoveIntervalOption = Annotated[
+    float, typer.Option(help=doc_of(PWMAdapterConfig, "min_interval_s") + " (--controller pwm)")
+]
+FeedbackOption = Annotated[
+    str,
+    typer.Option(
+        help="the controller's measured angles: " + doc_of(SlaveConfig, "feedback")
+        + "; the camera needs headless GL (MUJOCO_GL=egl), without it the truth is used "
+        "and the status says so"
+    ),
+]  # fmt: skip
 
 
 def register(app: typer.Typer) -> None:
@@ -44,6 +64,14 @@ def register(app: typer.Typer) -> None:
     app.add_typer(tele_app, name="tele")
 
 
+def _one_torch_thread() -> None:
+    """The PWM controller's networks are tiny: one intra-op thread is faster than two,
+    and much faster on a busy machine (ARCHITECTURE.md, "One thread")."""
+    import torch
+
+    torch.set_num_threads(1)
+
+
 def _user_errors() -> contextlib.AbstractContextManager[None]:
     from neuromanip.cli import user_errors
 
@@ -56,6 +84,15 @@ def _check_viewer_host(host: str, public: bool) -> None:
             f"--viewer-host {host!r} is not loopback: the browser viewer has no login and "
             "anyone reaching it can command the hand; add --viewer-public to accept that"
         )
+
+
+def _state_path(path: Path | None) -> str | None:
+    """``--controller-state`` as a string, checked to be a file now (one clear line)."""
+    if path is None:
+        return None
+    if not path.is_file():
+        raise UserError(f"--controller-state {str(path)!r} does not exist or is not a file")
+    return str(path)
 
 
 def _wait(duration_s: float) -> None:
@@ -93,10 +130,19 @@ def tele_main(
     plain_lighting: Annotated[
         bool, typer.Option(help="no environment map: fast under software WebGL")
     ] = False,
+    show_arm: Annotated[bool, typer.Option(help="also show the planar reaching arm")] = False,
+    show_grasp: Annotated[
+        bool, typer.Option(help="also show the grasp hand of seed 000 (curl slider)")
+    ] = False,
+    controller: ControllerOption = SlaveConfig.controller,
+    controller_state: ControllerStateOption = None,
+    feedback: FeedbackOption = SlaveConfig.feedback,
+    min_move_interval_s: MoveIntervalOption = PWMAdapterConfig.min_interval_s,
 ) -> None:
     """Telemanipulation: `--local [--scenario FILE --out DIR]`, or a subcommand."""
     if ctx.invoked_subcommand is not None:
         return
+    _one_torch_thread()
     if not local:
         typer.echo(ctx.get_help())
         raise typer.Exit(0 if scenario is None and out is None else 2)
@@ -106,9 +152,17 @@ def tele_main(
                 raise UserError("--scenario needs --out DIR for the run folder")
             from neuromanip.studies.tele import TeleStudyConfig, run_tele_study
 
-            results = run_tele_study(scenario, out, TeleStudyConfig(publish_hz=publish_hz))
+            study = TeleStudyConfig(
+                publish_hz=publish_hz,
+                controller=controller,
+                controller_state=_state_path(controller_state),
+                feedback=feedback,
+                min_move_interval_s=min_move_interval_s,
+            )
+            results = run_tele_study(scenario, out, study)
             typer.echo(
-                f"tracking RMSE {results['tracking_rmse_deg']:.2f} deg, latency p50 "
+                f"{results['controller']}, feedback {results['feedback']}: tracking RMSE "
+                f"{results['tracking_rmse_deg']:.2f} deg, latency p50 "
                 f"{results['latency_ms_p50']:.2f} ms p99 {results['latency_ms_p99']:.2f} ms, "
                 f"{results['update_hz']:.1f} states/s; results: {out / 'results.json'}"
             )
@@ -119,11 +173,20 @@ def tele_main(
         from neuromanip.tele.server import ServerThread
         from neuromanip.tele.viewer import HandViewer, ViewerSession
 
+        slave_config = SlaveConfig(
+            camera_hz=camera_hz,
+            controller=controller,
+            controller_state=_state_path(controller_state),
+            feedback=feedback,
+            adapter=PWMAdapterConfig(min_interval_s=min_move_interval_s),
+        )
         server = ServerThread(
-            ServerConfig(port=0, publish_hz=publish_hz),
-            slave_config=SlaveConfig(camera_hz=camera_hz),
+            ServerConfig(port=0, publish_hz=publish_hz), slave_config=slave_config
         ).start()
-        viewer = HandViewer(host=viewer_host, port=viewer_port, plain_lighting=plain_lighting)
+        viewer = HandViewer(
+            host=viewer_host, port=viewer_port, show_arm=show_arm, show_grasp=show_grasp,
+            plain_lighting=plain_lighting,
+        )  # fmt: skip
         session = ViewerSession(viewer, *server.address).start()
         typer.echo(f"viewer: http://{viewer_host}:{viewer.port} (Ctrl-C to stop)")
         try:
@@ -155,16 +218,28 @@ def tele_serve(
         int, typer.Option(help=doc_of(ServerConfig, "max_message_bytes"))
     ] = ServerConfig.max_message_bytes,
     duration_s: Annotated[float, typer.Option(help="stop after this long (0: at Ctrl-C)")] = 0.0,
+    controller: ControllerOption = SlaveConfig.controller,
+    controller_state: ControllerStateOption = None,
+    feedback: FeedbackOption = SlaveConfig.feedback,
+    min_move_interval_s: MoveIntervalOption = PWMAdapterConfig.min_interval_s,
 ) -> None:
     """Run the slave server: SMA hand simulation, controller and camera, over TCP."""
     from neuromanip.tele.server import TeleServer
 
+    _one_torch_thread()
     with _user_errors():
         config = ServerConfig(
             host=host, port=port, token=token, publish_hz=publish_hz, max_clients=max_clients,
             max_message_bytes=max_message_bytes,
         )  # fmt: skip
-        slave = SlaveConfig(camera_hz=camera_hz, ambient_c=ambient_c)
+        slave = SlaveConfig(
+            camera_hz=camera_hz,
+            ambient_c=ambient_c,
+            controller=controller,
+            controller_state=_state_path(controller_state),
+            feedback=feedback,
+            adapter=PWMAdapterConfig(min_interval_s=min_move_interval_s),
+        )
 
         async def main() -> None:
             server = TeleServer(config, slave_config=slave)
@@ -173,7 +248,8 @@ def tele_serve(
             typer.echo(
                 f"tele server on {server.address[0]}:{server.address[1]} "
                 f"({'token required' if token else 'no token'}; camera: {server.camera_status}; "
-                f"controller: {server.slave.describe()['controller']})",
+                f"controller: {server.slave.describe()['controller']}; "
+                f"feedback: {server.slave.feedback.status})",
             )
             if duration_s > 0:
                 asyncio.get_running_loop().call_later(duration_s, stop.set)
@@ -207,6 +283,9 @@ def tele_view(
         typer.Option(help="glove input: a CSV recording (replayed in a loop) or tcp:HOST:PORT"),
     ] = None,
     show_arm: Annotated[bool, typer.Option(help="also show the planar reaching arm")] = False,
+    show_grasp: Annotated[
+        bool, typer.Option(help="also show the grasp hand of seed 000 (curl slider)")
+    ] = False,
     duration_s: Annotated[float, typer.Option(help="stop after this long (0: at Ctrl-C)")] = 0.0,
     plain_lighting: Annotated[
         bool, typer.Option(help="no environment map: fast under software WebGL")
@@ -224,8 +303,9 @@ def tele_view(
 
             read_glove_csv(glove)  # fail now, with the reason, rather than in the thread
         viewer = HandViewer(
-            host=viewer_host, port=viewer_port, show_arm=show_arm, plain_lighting=plain_lighting
-        )
+            host=viewer_host, port=viewer_port, show_arm=show_arm, show_grasp=show_grasp,
+            plain_lighting=plain_lighting,
+        )  # fmt: skip
         session = ViewerSession(viewer, host, port, token=token, glove=glove).start()
         typer.echo(f"viewer: http://{viewer_host}:{viewer.port} → {host}:{port} (Ctrl-C to stop)")
         try:

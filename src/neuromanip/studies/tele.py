@@ -35,8 +35,11 @@ from typing import Any
 import numpy as np
 
 from neuromanip.config import check_range, knob
+from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import JOINT_NAMES
 from neuromanip.tele.client import TeleClient
+from neuromanip.tele.controller import PWMAdapterConfig, check_controller_kind
+from neuromanip.tele.feedback import check_feedback_kind
 from neuromanip.tele.glove import GloveRecording, angles_by_name, read_glove_csv
 from neuromanip.tele.server import ServerConfig, TeleServer
 from neuromanip.tele.slave import SlaveConfig
@@ -51,9 +54,19 @@ class TeleStudyConfig:
     ambient_c: float = knob(20.0, "ambient temperature (deg C)")
     settle_s: float = knob(1.0, "time recorded after the last glove sample (s)")
     speed: float = knob(1.0, "replay speed (1 = real time; the hand always runs in real time)")
+    controller: str = knob("pwm", "'pwm' (the seed's PWM controller) or 'pi' (baseline)")
+    controller_state: str | None = knob(
+        None, "SMA-study controller checkpoint for the PWM networks (none: the prior)"
+    )
+    feedback: str = knob("truth", "'truth' (simulator angles) or 'camera' (from the markers)")
+    min_move_interval_s: float = knob(
+        PWMAdapterConfig.min_interval_s, "shortest time between two PWM moves of a joint (s)"
+    )
 
     def __post_init__(self) -> None:
         owner = "TeleStudyConfig"
+        check_controller_kind(self.controller)
+        check_feedback_kind(self.feedback)
         check_range(owner, "publish_hz", self.publish_hz, 1.0, 1000.0)
         check_range(owner, "settle_s", self.settle_s, 0.0, 600.0)
         check_range(owner, "speed", self.speed, 0.01, 100.0)
@@ -69,6 +82,8 @@ class SessionLog:
     reference_rad: list[list[float]] = dataclasses.field(default_factory=list)
     measured_rad: list[list[float]] = dataclasses.field(default_factory=list)
     temperature_c: list[list[float]] = dataclasses.field(default_factory=list)
+    lag_s: list[float] = dataclasses.field(default_factory=list)
+    last_state: dict[str, Any] = dataclasses.field(default_factory=dict)
     latency_s: list[float] = dataclasses.field(default_factory=list)
     sent: int = 0
     duration_s: float = 0.0
@@ -115,6 +130,8 @@ async def replay_session(
             log.reference_rad.append(msg["reference_rad"])
             log.measured_rad.append(msg["measured_rad"])
             log.temperature_c.append(msg["temperature_c"])
+            log.lag_s.append(float(msg.get("realtime_lag_s", 0.0)))
+            log.last_state = msg
 
     listen = asyncio.create_task(listener())
     try:
@@ -154,7 +171,23 @@ def session_metrics(
         "states_received": len(log.recv_s),
         "session_s": log.duration_s,
         "controller": welcome.get("controller", ""),
+        "feedback": welcome.get("feedback", "truth"),
+        "realtime_lag_ms_max": 1e3 * max(log.lag_s) if log.lag_s else math.nan,
+        # simulated over wall-clock time between the first and last state: < 1 means the
+        # server could not keep up with real time and dropped simulated time
+        "sim_to_wall_ratio": (
+            (log.t_s[-1] - log.t_s[0]) / (log.recv_s[-1] - log.recv_s[0])
+            if len(log.t_s) > 1 and log.recv_s[-1] > log.recv_s[0]
+            else math.nan
+        ),
     }
+    last = log.last_state
+    frames = int(last.get("feedback_frames", 0) or 0)
+    missing = int(last.get("feedback_missing", 0) or 0)
+    n_act = len(welcome.get("actuators", ())) or 1
+    results["feedback_frames"] = frames
+    results["feedback_missing"] = missing
+    results["feedback_missing_fraction"] = missing / (frames * n_act) if frames else 0.0
     for j, value in zip(driven, per_joint, strict=True):
         results[f"tracking_rmse_deg.{JOINT_NAMES[j]}"] = float(value)
     return results
@@ -172,7 +205,10 @@ def _plot(log: SessionLog, welcome: dict[str, Any], out: Path) -> None:
         ax.plot(t, meas[:, j], "-", color=colour, label=f"{name} measured")
     ax.set_xlabel("simulated time (s)")
     ax.set_ylabel("angle (deg)")
-    ax.set_title(f"telemanipulated SMA hand ({welcome.get('controller', '')})")
+    ax.set_title(
+        f"telemanipulated SMA hand ({welcome.get('controller', '')}, "
+        f"feedback: {welcome.get('feedback', 'truth')})"
+    )
     ax.legend(fontsize=7, ncol=3)
     save_figure(fig, out / "figures" / "tracking")
 
@@ -203,7 +239,14 @@ def run_tele_study(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     server_cfg = ServerConfig(port=0, publish_hz=config.publish_hz)
-    slave_cfg = SlaveConfig(control_hz=config.control_hz, ambient_c=config.ambient_c)
+    slave_cfg = SlaveConfig(
+        control_hz=config.control_hz,
+        ambient_c=config.ambient_c,
+        controller=config.controller,
+        controller_state=config.controller_state,
+        feedback=config.feedback,
+        adapter=PWMAdapterConfig(min_interval_s=config.min_move_interval_s),
+    )
     atomic_write_json(
         out / "config.json",
         {
@@ -237,3 +280,62 @@ def run_tele_study(
     }
     atomic_write_json(out / "results.json", results)
     return results
+
+
+# ---------------------------------------------------------------------------- reproduce
+#: The sessions of each scale: (name, controller, feedback) and the scenario's length (s).
+_ALL_SESSIONS = (
+    ("pwm_truth", "pwm", "truth"),
+    ("pwm_camera", "pwm", "camera"),
+    ("pi_truth", "pi", "truth"),
+)
+SCALE_SESSIONS: dict[str, tuple[tuple[tuple[str, str, str], ...], float]] = {
+    "smoke": ((("pwm_truth", "pwm", "truth"),), 1.5),
+    "quick": (_ALL_SESSIONS, 6.0),
+    "paper": (_ALL_SESSIONS, 30.0),
+}
+#: The numbers of each session copied into the merged results (``<session>.<key>``).
+SESSION_KEYS: tuple[str, ...] = (
+    "tracking_rmse_deg",
+    "latency_ms_p50",
+    "latency_ms_p99",
+    "update_hz",
+    "feedback_missing_fraction",
+    "sim_to_wall_ratio",
+)
+
+
+def run_piece(out_dir: str, scale: str = "quick") -> dict[str, Any]:
+    """The tele study for ``neuromanip reproduce``: the demo operator session
+    (``glove.demo_recording``) replayed in real time once per session of ``scale``
+    (``SCALE_SESSIONS``: quick = 6 s with the PWM controller on true and on camera angles,
+    and the PI baseline on true angles; ~25 s on 2 cores). Each session has its own run
+    folder ``out_dir/<session>/`` (reused when its results exist); ``out_dir/results.json``
+    holds ``<session>.<key>`` for ``SESSION_KEYS`` plus ``<session>.feedback`` (the
+    feedback actually used: a camera without GL falls back to the truth)."""
+    from neuromanip.runs import atomic_write_json
+    from neuromanip.tele.glove import demo_recording, write_glove_csv
+
+    if scale not in SCALE_SESSIONS:
+        allowed = ", ".join(SCALE_SESSIONS)
+        raise UserError(f"scale {scale!r} is not allowed; choose one of {allowed}")
+    sessions, duration_s = SCALE_SESSIONS[scale]
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    scenario = out / "scenario.csv"
+    if not scenario.exists():
+        write_glove_csv(scenario, demo_recording(duration_s, 50.0))
+    merged: dict[str, Any] = {"scale": scale, "scenario_s": duration_s}
+    for name, controller, feedback in sessions:
+        done = out / name / "results.json"
+        if done.exists():
+            results = json.loads(done.read_text())
+        else:
+            config = TeleStudyConfig(controller=controller, feedback=feedback)
+            results = run_tele_study(scenario, out / name, config)
+        for key in SESSION_KEYS:
+            merged[f"{name}.{key}"] = results.get(key)
+        merged[f"{name}.feedback"] = results.get("feedback")
+        merged[f"{name}.controller"] = results.get("controller")
+    atomic_write_json(out / "results.json", merged)
+    return merged

@@ -234,6 +234,7 @@ class TeleServer:
         if self.camera is not None:
             await asyncio.get_running_loop().run_in_executor(None, self.camera.close)
             self.camera = None
+        await asyncio.get_running_loop().run_in_executor(None, self.slave.close)
 
     async def serve(self, stop: asyncio.Event | None = None) -> None:
         """Start, run until ``stop`` is set (or forever), close."""

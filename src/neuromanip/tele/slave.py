@@ -12,18 +12,27 @@ Joints and references
     camera scene's pose (``sma_hand_mjcf.passive_pose_rad``: fingers fanned, thumb a little
     flexed, flexions 0).
 
-The controller
+The controller (``--controller pwm|pi``)
     Anything with the ``DutyController`` interface: ``duty(reference_rad, measured_rad,
     ambient_c=..., dt_s=...)`` for the pulled joints (n_actuators,) → PWM duty 0–1, called
     every ``1/control_hz`` s (the seed's 50 Hz controller over the 1 kHz wire model).
-    ``make_controller`` prefers the project's SMA PWM controller (``neuromanip.control``)
-    when that package provides one and otherwise uses ``PIDutyController``, a documented
-    placeholder: feed-forward hold duty plus PI on the angle error, with anti-windup.
+    ``make_controller`` gives the seed's two-duty PWM controller with its generalised
+    networks (``tele.controller.PWMDutyController`` over ``control.pwm.PWMController``;
+    the default) or ``PIDutyController``, a baseline: feed-forward hold duty plus PI on the
+    angle error, with anti-windup.
 
-The camera (optional)
+The measured angles (``--feedback truth|camera``)
+    What the controller is given as the pulled joints' angles: the simulator's (``truth``)
+    or the camera's (``camera``: rendered, segmented, read from the markers, one control
+    period late, missing markers held; ``tele.feedback``). ``state`` messages carry the
+    hand's true pose as ``measured_rad`` and what the controller saw as ``feedback_rad``.
+    While the camera measures, the undriven joints stay in the camera scene's pose.
+
+The camera pictures (optional)
     ``CameraFeed`` renders the posed hand with ``vision.camera.HandCamera`` (needs headless
     GL: MUJOCO_GL=egl or osmesa) and estimates the flexion angles from the red markers
-    (``vision.angles.estimate_joint_angles``), in one worker thread that owns the GL context.
+    (``vision.angles.estimate_joint_angles``), in one worker thread that owns the GL context,
+    for the viewers (``image`` messages at ``camera_hz``).
 """
 
 from __future__ import annotations
@@ -31,7 +40,6 @@ from __future__ import annotations
 import base64
 import contextlib
 import dataclasses
-import importlib
 import io
 import math
 from collections.abc import Mapping
@@ -45,6 +53,12 @@ from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import JOINT_NAMES, HandConfig, SMAHand
 from neuromanip.sim.sma_hand_mjcf import passive_pose_rad
+from neuromanip.tele.controller import (
+    PWMAdapterConfig,
+    PWMDutyController,
+    check_controller_kind,
+)
+from neuromanip.tele.feedback import Feedback, check_feedback_kind, open_feedback
 
 FloatArray = NDArray[np.float64]
 
@@ -71,7 +85,7 @@ class DutyController(Protocol):
 
 @dataclasses.dataclass(frozen=True)
 class PIConfig:
-    """Gains of the placeholder controller: the best RMSE of a small grid (kp 0.5–4, ki
+    """Gains of the PI baseline controller: the best RMSE of a small grid (kp 0.5–4, ki
     0.3–2, hold duties 0.2–0.42 / 0.3–0.7) on steps 30/60/90/20/45/0 deg, 4 s each, of the
     default hand at 20 °C (16.5 deg RMS, mostly the wires' ~1 s heating lag)."""
 
@@ -92,7 +106,8 @@ class PIConfig:
 
 
 class PIDutyController:
-    """Placeholder SMA controller: u = u_ff(ref) + k_p e + k_i ∫e, clipped to [0, 1].
+    """Baseline SMA controller (``--controller pi``): u = u_ff(ref) + k_p e + k_i ∫e,
+    clipped to [0, 1].
 
     u_ff interpolates the duty that holds a wire between the rest pose and the joint
     limit (the seed's "hold" duty ratio, Fig. 8–9); the integral is frozen while the
@@ -100,7 +115,7 @@ class PIDutyController:
     switches the wire off so it cools back to the rest equilibrium.
     """
 
-    name = "placeholder-pi"
+    name = "pi (baseline)"
 
     def __init__(self, n_actuators: int, config: PIConfig | None = None) -> None:
         self.config = config or PIConfig()
@@ -131,21 +146,24 @@ class PIDutyController:
         return np.where(off, 0.0, out)
 
 
-def make_controller(hand: SMAHand) -> DutyController:
-    """The project's SMA PWM controller when ``neuromanip.control`` offers one with the
-    ``DutyController`` interface (a ``make_tele_controller(hand)`` factory), otherwise the
-    placeholder ``PIDutyController``."""
-    try:
-        control: Any = importlib.import_module("neuromanip.control")
-    except ImportError:
-        control = None
-    factory = getattr(control, "make_tele_controller", None)
-    if callable(factory):
-        controller: DutyController = factory(hand)
-        return controller
-    return PIDutyController(
-        hand.n_actuators, PIConfig(limit_rad=float(hand.actuated_limits_rad[0, 1]))
-    )
+def make_controller(
+    hand: SMAHand,
+    kind: str = "pwm",
+    *,
+    control_hz: float = 50.0,
+    state_path: str | None = None,
+    adapter: PWMAdapterConfig | None = None,
+) -> DutyController:
+    """The slave's controller: ``"pwm"``, the seed's two-duty PWM controller (its prior
+    networks, or those of an SMA-study checkpoint at ``state_path``), or ``"pi"``, the
+    ``PIDutyController`` baseline."""
+    if check_controller_kind(kind) == "pi":
+        if state_path is not None:
+            raise UserError("--controller-state is only used with --controller pwm")
+        return PIDutyController(
+            hand.n_actuators, PIConfig(limit_rad=float(hand.actuated_limits_rad[0, 1]))
+        )
+    return PWMDutyController(hand, control_hz=control_hz, adapter=adapter, state_path=state_path)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -156,6 +174,21 @@ class SlaveConfig:
     control_hz: float = knob(50.0, "controller rate (Hz); the seed's PWM controller: 50 Hz")
     ambient_c: float = knob(20.0, "ambient temperature (deg C)")
     camera_hz: float = knob(0.0, "camera pictures per second (0: no camera; needs headless GL)")
+    controller: str = knob(
+        "pwm", "'pwm' (the seed's two-duty PWM controller) or 'pi' (the PI baseline)"
+    )
+    controller_state: str | None = knob(
+        None,
+        "SMA-study controller checkpoint (safetensors) for the PWM networks; none: the "
+        "controller's physical prior, retuned online",
+    )
+    adapter: PWMAdapterConfig = knob(  # noqa: RUF009
+        PWMAdapterConfig(), "how the reference stream becomes PWM moves (PWMAdapterConfig)"
+    )
+    feedback: str = knob(
+        "truth", "'truth' (the simulator's angles) or 'camera' (read from the markers)"
+    )
+    camera_seed: int = knob(0, "seed of the camera's sensor noise (feedback camera)")
     max_catch_up_s: float = knob(
         0.02,
         "most simulated time one tick may run to catch up with the wall clock (s); after a "
@@ -168,6 +201,10 @@ class SlaveConfig:
         check_range(owner, "ambient_c", self.ambient_c, -40.0, 80.0)
         check_range(owner, "camera_hz", self.camera_hz, 0.0, 30.0)
         check_range(owner, "max_catch_up_s", self.max_catch_up_s, 1e-3, 10.0)
+        check_controller_kind(self.controller)
+        check_feedback_kind(self.feedback)
+        if self.controller_state is not None and self.controller != "pwm":
+            raise UserError("--controller-state is only used with --controller pwm")
 
 
 class SlaveHand:
@@ -178,15 +215,30 @@ class SlaveHand:
     ) -> None:
         self.config = cfg = config or SlaveConfig()
         self.hand = SMAHand(cfg.hand, batch=1, ambient_c=cfg.ambient_c)
-        self.controller = controller if controller is not None else make_controller(self.hand)
+        self.controller = (
+            controller
+            if controller is not None
+            else make_controller(
+                self.hand,
+                cfg.controller,
+                control_hz=cfg.control_hz,
+                state_path=cfg.controller_state,
+                adapter=cfg.adapter,
+            )
+        )
+        self.feedback: Feedback = open_feedback(cfg.feedback, self.hand, seed=cfg.camera_seed)
         self.limits_rad = cfg.hand.limits_rad()
+        undriven = np.ones(20, dtype=bool)
+        undriven[self.hand.pulled_joint_index] = False
+        undriven[self.hand.follower_joint_index[self.hand.follower_joint_index >= 0]] = False
+        self._undriven = undriven
         self.dt_s = cfg.hand.wire.dt_s
         self.steps_per_control = max(1, round(1.0 / (cfg.control_hz * self.dt_s)))
         self.pulled = self.hand.pulled_joint_index
         self.reference_rad = np.clip(
             passive_pose_rad(), self.limits_rad[:, 0], self.limits_rad[:, 1]
         )
-        self.hand.set_passive_pose(self.reference_rad)
+        self._apply_passive()
         self.duty = np.zeros(self.hand.n_actuators)
         self.ambient_c = cfg.ambient_c
         self.steps = 0
@@ -204,7 +256,16 @@ class SlaveHand:
         idx = np.fromiter(angles_rad.keys(), dtype=np.int64, count=len(angles_rad))
         val = np.fromiter(angles_rad.values(), dtype=np.float64, count=len(angles_rad))
         self.reference_rad[idx] = np.clip(val, self.limits_rad[idx, 0], self.limits_rad[idx, 1])
-        self.hand.set_passive_pose(self.reference_rad)
+        self._apply_passive()
+
+    def _apply_passive(self) -> None:
+        """The undriven joints take their reference, or the camera scene's pose while the
+        camera measures (``feedback.pinned_pose_rad``)."""
+        pose = self.reference_rad
+        pinned = self.feedback.pinned_pose_rad
+        if pinned is not None:
+            pose = np.where(self._undriven, pinned, pose)
+        self.hand.set_passive_pose(pose)
 
     def steps_until(self, time_s: float) -> int:
         """Steps from now to simulated ``time_s``, at most ``max_catch_up_s`` worth (≥ 0)."""
@@ -227,7 +288,7 @@ class SlaveHand:
                 self.duty = np.asarray(
                     self.controller.duty(
                         self.reference_rad[self.pulled],
-                        self.hand.actuated_angles_rad[0],
+                        self.feedback.measure(self.hand),
                         ambient_c=self.ambient_c,
                         dt_s=self.steps_per_control * self.dt_s,
                     ),
@@ -253,6 +314,14 @@ class SlaveHand:
             "duty": [round(float(v), 5) for v in self.duty],
             "temperature_c": [round(float(v), 4) for v in self.hand.wires.temperature_c[0]],
             "ambient_c": self.ambient_c,
+            "feedback": self.feedback.mode,
+            "feedback_rad": (
+                None
+                if self.feedback.last_rad is None
+                else [round(float(v), 7) for v in self.feedback.last_rad]
+            ),
+            "feedback_frames": self.feedback.frames,
+            "feedback_missing": self.feedback.missing,
         }
 
     def describe(self) -> dict[str, Any]:
@@ -264,7 +333,12 @@ class SlaveHand:
             "limits_rad": self.limits_rad.tolist(),
             "control_hz": self.config.control_hz,
             "controller": getattr(self.controller, "name", type(self.controller).__name__),
+            "feedback": self.feedback.status,
         }
+
+    def close(self) -> None:
+        """Free the feedback camera (if any)."""
+        self.feedback.close()
 
 
 class CameraFeed:

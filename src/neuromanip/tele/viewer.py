@@ -56,6 +56,7 @@ GHOST_RGB = (90, 160, 255)
 ARM_RGB = (200, 200, 210)
 PLOT_SECONDS = 10.0
 ARM_OFFSET_M = (-0.35, 0.0, 0.0)
+GRASP_OFFSET_M = (0.30, 0.0, 0.10)  # the grasp hand (seed 000) beside the SMA hand
 
 
 def _require_viser() -> Any:
@@ -250,6 +251,7 @@ class HandViewer:
         dh: DHHand | None = None,
         on_reference: ReferenceCallback | None = None,
         show_arm: bool = False,
+        show_grasp: bool = False,
         arm: ArmConfig | None = None,
         fps: float = 50.0,
         hand: HandConfig | None = None,
@@ -274,6 +276,7 @@ class HandViewer:
         self._last_plot = 0.0
         self._sliders_synced = False
         self._build_scene(show_arm, arm or ArmConfig(), plain_lighting)
+        self._build_grasp_hand(show_grasp)
         self._build_panels()
         self._drawer = threading.Thread(target=self._draw_loop, name="tele-draw", daemon=True)
         self._drawer.start()
@@ -314,6 +317,49 @@ class HandViewer:
         self.arm_angles_rad = np.zeros(n)
         self.show_arm(self.arm_angles_rad)
 
+    def _build_grasp_hand(self, visible: bool) -> None:
+        """The grasp hand of seed 000 (``tele.grasp_drawing``), posed by one curl angle."""
+        from neuromanip.tele.grasp_drawing import GraspHandShapes
+
+        self.grasp = GraspHandShapes()
+        pose = self.grasp.pose(0.0)
+        cyl_v, cyl_f = _cylinder_mesh()
+        sph_v, sph_f = _sphere_mesh()
+        n = len(pose.capsule_length_m)
+        scene = self.server.scene
+        self.grasp_links = scene.add_batched_meshes_simple(
+            "/grasp/links", cyl_v, cyl_f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (n, 1)),
+            batched_positions=np.zeros((n, 3)), batched_scales=np.ones((n, 3)),
+            batched_colors=pose.capsule_rgb, lod="off", visible=visible,
+        )  # fmt: skip
+        self.grasp_caps = scene.add_batched_meshes_simple(
+            "/grasp/caps", sph_v, sph_f, batched_wxyzs=np.tile([1.0, 0, 0, 0], (2 * n, 1)),
+            batched_positions=np.zeros((2 * n, 3)),
+            batched_scales=np.tile(pose.capsule_radius_m, 2),
+            batched_colors=np.tile(pose.capsule_rgb, (2, 1)), lod="off", visible=visible,
+        )  # fmt: skip
+        self.grasp_palm = scene.add_box(
+            "/grasp/palm", color=(128, 128, 140), dimensions=tuple(pose.box_size_m),
+            position=tuple(pose.box_center_m + GRASP_OFFSET_M),
+            wxyz=tuple(wxyz_from_matrix(pose.box_rotation)), visible=visible,
+        )  # fmt: skip
+        self.show_grasp(0.0)
+
+    def show_grasp(self, curl_rad: float) -> None:
+        """Pose the grasp hand: every finger hinge at ``curl_rad`` (clipped to its range)."""
+        pose = self.grasp.pose(curl_rad)
+        offset = np.asarray(GRASP_OFFSET_M)
+        start = pose.capsule_start_m + offset
+        end = start + pose.capsule_length_m[:, None] * pose.capsule_rotation[:, :, 0]
+        r = pose.capsule_radius_m
+        with self.server.atomic():
+            self.grasp_links.batched_positions = start
+            self.grasp_links.batched_wxyzs = wxyz_from_matrix(pose.capsule_rotation)
+            self.grasp_links.batched_scales = np.stack([pose.capsule_length_m, r, r], axis=1)
+            self.grasp_caps.batched_positions = np.concatenate([start, end])
+        #: Capsule end points last drawn (world, m), for tests.
+        self.grasp_drawn_ends = np.stack([start, end], axis=1)
+
     def _build_panels(self) -> None:
         gui = self.server.gui
         with gui.add_folder("Connection"):
@@ -344,6 +390,20 @@ class HandViewer:
             frames = gui.add_checkbox("DH frames", initial_value=False)
             ghost = gui.add_checkbox("reference ghost", initial_value=True)
             arm = gui.add_checkbox("reaching arm", initial_value=bool(self.arm_links.visible))
+            grasp = gui.add_checkbox(
+                "grasp hand (seed 000)", initial_value=bool(self.grasp_links.visible)
+            )
+            lo, hi = (math.degrees(v) for v in self.grasp.curl_limits_rad)
+            self.grasp_slider = gui.add_slider("grasp curl (deg)", lo, hi, 1.0, lo)
+
+            @grasp.on_update
+            def _(_: Any) -> None:
+                for handle in (self.grasp_links, self.grasp_caps, self.grasp_palm):
+                    handle.visible = grasp.value
+
+            @self.grasp_slider.on_update
+            def _(_: Any) -> None:
+                self.show_grasp(math.radians(float(self.grasp_slider.value)))
 
             @frames.on_update
             def _(_: Any) -> None:
@@ -595,7 +655,10 @@ class ViewerSession:
                         f"**connected** to `{self.host}:{self.port}` · {rate:.0f} states/s · "
                         f"drawn {self.viewer.draw_hz:.0f} Hz · ping {self.rtt_ms:.1f} ms · "
                         f"{msg.get('clients', '?')} clients · controller "
-                        f"`{self.client.welcome.get('controller', '?')}` · lag "
+                        f"`{self.client.welcome.get('controller', '?')}` · feedback "
+                        f"`{self.client.welcome.get('feedback', msg.get('feedback', '?'))}` "
+                        f"({msg.get('feedback_frames', 0)} frames, "
+                        f"{msg.get('feedback_missing', 0)} readings held) · lag "
                         f"{1e3 * float(msg.get('realtime_lag_s', 0.0)):.0f} ms"
                     )
             elif kind == "image":

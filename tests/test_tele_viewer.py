@@ -1,0 +1,88 @@
+"""The viewer's panels and extra scenes without a browser: plots, temperature, camera
+picture and connection status from a live server; the grasp hand of seed 000."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.tele.grasp_drawing import GraspHandShapes
+
+pytest.importorskip("viser")
+
+
+def _wait_for(check: Callable[[], bool], timeout_s: float, what: str) -> None:
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        if check():
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"timed out waiting for {what}")
+
+
+def _angle(u: np.ndarray, v: np.ndarray) -> float:
+    return math.acos(float(np.clip(np.dot(u, v) / np.linalg.norm(u) / np.linalg.norm(v), -1, 1)))
+
+
+def test_grasp_hand_shapes_follow_the_curl() -> None:
+    shapes = GraspHandShapes()
+    lo, hi = shapes.curl_limits_rad
+    assert (lo, hi) == pytest.approx((0.0, math.pi / 2))
+    straight, curled = shapes.pose(0.0), shapes.pose(math.radians(40.0))
+    names = [shapes.model.geom(int(g)).name for g in shapes.capsules]
+    assert len(names) == 9 and "object" in names
+    np.testing.assert_allclose(curled.capsule_length_m, straight.capsule_length_m)
+    for finger in ("finger1", "finger2", "finger3", "thumb"):
+        prox, dist = names.index(f"{finger}_prox"), names.index(f"{finger}_dist")
+        assert straight.capsule_length_m[prox] == pytest.approx(0.045)
+        assert straight.capsule_length_m[dist] == pytest.approx(0.035)
+        axis = {k: p.capsule_rotation[:, :, 0] for k, p in (("s", straight), ("c", curled))}
+        # each hinge turned by the curl: the proximal link by 40 deg, the distal by 80
+        assert _angle(axis["s"][prox], axis["c"][prox]) == pytest.approx(math.radians(40), abs=1e-9)
+        assert _angle(axis["s"][dist], axis["c"][dist]) == pytest.approx(math.radians(80), abs=1e-9)
+    obj = names.index("object")
+    np.testing.assert_allclose(curled.capsule_start_m[obj], straight.capsule_start_m[obj])
+    assert shapes.pose(3.0).capsule_length_m.shape == (9,) and shapes.curl_rad == hi  # clipped
+
+
+def test_panels_show_a_live_server() -> None:
+    from neuromanip.tele.server import ServerConfig, ServerThread
+    from neuromanip.tele.slave import SlaveConfig
+    from neuromanip.tele.viewer import HandViewer, ViewerSession
+
+    with ServerThread(ServerConfig(port=0), slave_config=SlaveConfig(controller="pi")) as server:
+        viewer = HandViewer(port=0, plain_lighting=True, show_grasp=True)
+        session = ViewerSession(viewer, *server.address).start()
+        try:
+            _wait_for(lambda: "states/s" in viewer.status.content, 10, "the connection status")
+            status = viewer.status.content
+            assert "**connected**" in status and "controller `pi (baseline)`" in status
+            assert "feedback `truth`" in status and "readings held" in status
+            session.send_reference({"index.mcp": 1.2})
+            # index.mcp: the dropdown's default joint; the plots refresh every 0.2 s
+            _wait_for(lambda: abs(viewer.plot.data[1][-1] - math.degrees(1.2)) < 1e-3, 10,
+                      "the angle plot to show the new reference")  # fmt: skip
+            t, _ref, meas = viewer.plot.data
+            assert np.all(np.diff(t) > 0) and len(t) > 20
+            assert len(meas) == len(t)
+            temps = viewer.temp_plot.data
+            assert temps[1].min() >= 19.0 and np.all(temps[2] == 20.0)  # hottest, ambient
+            assert viewer.temp_text.content.startswith("wires: ")
+            rgb = np.zeros((120, 160, 3), dtype=np.uint8)
+            rgb[10:20, 10:20, 0] = 255
+            viewer.set_image(rgb, {"index.mcp": math.radians(30.0), "index.pip": None})
+            assert viewer.estimated.content == "estimated: index.mcp: 30°, index.pip: –"
+            np.testing.assert_array_equal(viewer.image.image, rgb)
+            ends = viewer.grasp_drawn_ends.copy()
+            viewer.show_grasp(math.radians(60.0))
+            assert np.abs(viewer.grasp_drawn_ends - ends).max() > 0.01
+            _wait_for(lambda: viewer.measured_rad[JOINT_NAMES.index("index.mcp")] > 0.05, 10,
+                      "the measured hand to move")  # fmt: skip
+        finally:
+            session.stop()
+            viewer.close()
