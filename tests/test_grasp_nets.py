@@ -185,41 +185,140 @@ def test_reward_and_selector() -> None:
     np.testing.assert_allclose(draws / 20000, [0.6, 0.3, 0.1], atol=0.015)
 
 
+def sig(w: float) -> float:
+    return 1.0 / (1.0 + math.exp(-w))
+
+
 def test_classified_rpn_update_rule_by_hand() -> None:
-    rpn = ClassifiedRPN(3, RPNConfig(learning_rate=5.0, damping=1.0))
+    """Steps 6–7 with one epoch: RC = M + β r unclipped, Δw = η β r M (1 − M)."""
+    rpn = ClassifiedRPN(3, RPNConfig(learning_rate=5.0, damping=1.0, epochs_per_iteration=1))
     np.testing.assert_allclose(rpn.probabilities(1), 1 / 8)  # equal probability at the start
-    # Success (r = +1): M = 0.5, RC = min(0.5 + 1, 1) = 1, Δw = 5 (1 − 0.5) 0.5 0.5 = 0.625.
+    # Success (r = +1): M = 0.5, RC = 1.5, Δw = 5 · (1.5 − 0.5) · 0.25 = 1.25.
     rpn.update(1, 3, +1.0)
-    assert rpn.weight[1, 3] == pytest.approx(0.625)
-    # Slip (r = −1) on another action: RC = max(0.5 − 1, 0) = 0, Δw = −0.625.
+    assert rpn.weight[1, 3] == pytest.approx(1.25)
+    # Slip (r = −1) on another action: RC = −0.5, Δw = −1.25.
     rpn.update(1, 5, -1.0)
-    assert rpn.weight[1, 5] == pytest.approx(-0.625)
-    # A second success: M = σ(0.625) = 0.6514, Δw = 5 (1 − M) M (1 − M).
-    m = 1 / (1 + math.exp(-0.625))
+    assert rpn.weight[1, 5] == pytest.approx(-1.25)
+    # A second success: M = σ(1.25), RC = M + 1, Δw = 5 · 1 · M (1 − M).
+    m = sig(1.25)
     rpn.update(1, 3, +1.0)
-    assert rpn.weight[1, 3] == pytest.approx(0.625 + 5 * (1 - m) * m * (1 - m))
+    assert rpn.weight[1, 3] == pytest.approx(1.25 + 5 * m * (1 - m))
     # Nothing else moved; other classes untouched.
     assert np.count_nonzero(rpn.weight) == 2 and not rpn.weight[[0, 2]].any()
-    # Unclipped small β: RC = 0.5 + 0.1, Δw = 5 · 0.1 · 0.25 = 0.125.
-    small = ClassifiedRPN(1, RPNConfig(learning_rate=5.0, damping=0.1))
+    # Small β: RC = 0.5 + 0.1, Δw = 5 · 0.1 · 0.25 = 0.125.
+    small = ClassifiedRPN(1, RPNConfig(learning_rate=5.0, damping=0.1, epochs_per_iteration=1))
     small.update(0, 0, 1.0)
     assert small.weight[0, 0] == pytest.approx(0.125)
     assert small.add_class() == 1 and small.weight.shape == (2, N_GRASP_ACTIONS)
+    # The beyond-the-seed clip: RC = min(1.5, 1) = 1, Δw = 5 · 0.5 · 0.25 = 0.625.
+    clipped = ClassifiedRPN(
+        1, RPNConfig(learning_rate=5.0, damping=1.0, epochs_per_iteration=1, clip_target=True)
+    )
+    clipped.update(0, 0, 1.0)
+    assert clipped.weight[0, 0] == pytest.approx(0.625)
+
+
+def test_rpn_update_from_hand_set_weights() -> None:
+    """Hand-set merits (0.5, 0.75, 0.25, …), the selector, and two epochs on a fixed RC."""
+    rpn = ClassifiedRPN(1, RPNConfig(learning_rate=1.0, damping=2.0, epochs_per_iteration=2))
+    rpn.weight[0, :3] = [0.0, math.log(3.0), -math.log(3.0)]
+    np.testing.assert_allclose(rpn.merits(0)[:3], [0.5, 0.75, 0.25])
+    # Proportional: Σ M = 0.5 + 0.75 + 0.25 + 5 · 0.5 = 4.
+    np.testing.assert_allclose(rpn.probabilities(0)[:3], [0.125, 0.1875, 0.0625])
+    # S(x) = 0.2 → r = 0.6 → RC = 0.75 + 2 · 0.6 = 1.95 for action 1.
+    r = reward_from_slip(0.2)
+    assert r == pytest.approx(0.6)
+    rpn.update(0, 1, r)
+    w1 = math.log(3.0) + 1.0 * (1.95 - 0.75) * 0.75 * 0.25  # epoch 1: + 0.225
+    m1 = sig(w1)
+    w2 = w1 + (1.95 - m1) * m1 * (1 - m1)  # epoch 2, same RC
+    assert rpn.weight[0, 1] == pytest.approx(w2, rel=1e-12)
+    assert rpn.weight[0, 0] == 0.0 and rpn.weight[0, 2] == pytest.approx(-math.log(3.0))
+
+
+def test_one_epoch_sees_only_eta_times_beta_and_several_epochs_separate_them() -> None:
+    """Why ``epochs_per_iteration`` > 1: Figure 7's (β 0.1, η 5) and (β 5, η 0.1) panels
+    differ in the seed; with a single epoch the two give the same weights to the last bit."""
+
+    def weights(eta: float, beta: float, epochs: int) -> np.ndarray:
+        rpn = ClassifiedRPN(
+            1,
+            RPNConfig(
+                learning_rate=eta, damping=beta, epochs_per_iteration=epochs, selector="boltzmann"
+            ),
+        )
+        rng = np.random.default_rng(3)
+        for _ in range(12):
+            a = rpn.select(0, rng)
+            rpn.update(0, a, 1.0 if a in (2, 6) else -1.0)
+        return rpn.weight[0].copy()
+
+    np.testing.assert_allclose(weights(5.0, 0.1, 1), weights(0.1, 5.0, 1), rtol=1e-12)
+    left, middle = weights(5.0, 0.1, 10), weights(0.1, 5.0, 10)
+    assert np.abs(left - middle).max() > 0.1
+    # Small β: each iteration pulls M at most 0.1 towards RC, so weights stay small.
+    assert np.abs(left).max() < np.abs(middle).max()
+
+
+def test_two_actions_one_always_slips() -> None:
+    """Two actions, a0 always slips (r = −1), a1 always holds (r = +1): η = β = 5, one
+    epoch: once each has been tried, M = σ(∓6.25) and P(a1) = σ(6.25) = 0.99807 exactly
+    (proportional); every seeded run is past 97.5 % as soon as it has tried both."""
+    for seed in range(20):
+        rpn = ClassifiedRPN(
+            1, RPNConfig(learning_rate=5.0, damping=5.0, epochs_per_iteration=1), n_actions=2
+        )
+        rng = np.random.default_rng(seed)
+        tried: set[int] = set()
+        iterations = 0
+        while len(tried) < 2:
+            a = rpn.select(0, rng)
+            rpn.update(0, a, 1.0 if a == 1 else -1.0)
+            tried.add(a)
+            iterations += 1
+            assert iterations < 40
+        p = rpn.probabilities(0)[1]
+        assert p >= 0.975
+        if iterations == 2:  # each tried exactly once
+            assert p == pytest.approx(sig(6.25) / (sig(6.25) + sig(-6.25)), rel=1e-12)
+            assert p == pytest.approx(0.998073, abs=1e-6)
 
 
 @pytest.mark.parametrize(
-    ("selector", "low", "high"), [("boltzmann", 0.97, 1.0), ("proportional", 0.45, 0.65)]
+    ("selector", "epochs", "within"), [("boltzmann", 10, 10), ("proportional", 10, 25)]
 )
 def test_classified_rpn_learns_the_only_rewarded_action(
-    selector: str, low: float, high: float
+    selector: str, epochs: int, within: int
 ) -> None:
-    """Boltzmann: near certainty; proportional: the documented plateau (M_bad ∝ 1/(η n))."""
-    rpn = ClassifiedRPN(1, RPNConfig(learning_rate=5.0, damping=5.0, selector=selector))
-    rng = np.random.default_rng(1)
-    for _ in range(150):
-        a = rpn.select(0, rng)
-        rpn.update(0, a, 1.0 if a == 6 else -1.0)
-    assert low <= rpn.probabilities(0)[6] <= high
+    """One of 8 actions holds: P(it) ≥ 97.5 % within ``within`` grasps in every seeded run
+    (proportional needs every slipping action tried once; Boltzmann does not)."""
+    for seed in range(10):
+        rpn = ClassifiedRPN(
+            1,
+            RPNConfig(
+                learning_rate=5.0, damping=5.0, epochs_per_iteration=epochs, selector=selector
+            ),
+        )
+        rng = np.random.default_rng(seed)
+        for _ in range(within):
+            a = rpn.select(0, rng)
+            rpn.update(0, a, 1.0 if a == 6 else -1.0)
+        assert rpn.probabilities(0)[6] >= 0.975, seed
+
+
+def test_the_clip_makes_beta_above_one_inert() -> None:
+    """With ``clip_target`` (not the seed) β = 1 and β = 5 give the same weights."""
+
+    def weights(beta: float, clip: bool = True) -> np.ndarray:
+        rpn = ClassifiedRPN(1, RPNConfig(learning_rate=5.0, damping=beta, clip_target=clip))
+        for a, r in ((0, 1.0), (1, -1.0), (0, 1.0)):
+            rpn.update(0, a, r)
+        return rpn.weight[0]
+
+    np.testing.assert_array_equal(weights(1.0), weights(5.0))
+    assert weights(5.0)[0] > 0 > weights(5.0)[1]  # the updates did happen
+    # The seed's unclipped RC: a larger β reinforces more strongly.
+    assert weights(5.0, clip=False)[0] > weights(1.0, clip=False)[0] > weights(1.0)[0]
 
 
 def test_multilayer_rpn_starts_equal_and_backpropagates_rc() -> None:
@@ -237,7 +336,7 @@ def test_multilayer_rpn_starts_equal_and_backpropagates_rc() -> None:
     ml.update(0, 2, +1.0)
     assert ml.merits(0)[2] > before
     assert ml.add_class(np.array([0.3, 0.3])) == 2 and ml.merits(2).shape == (8,)
-    # The update is one back-propagation step of ½ (RC − M)² on the chosen input row.
+    # The update back-propagates ½ (RC − M)² on the chosen input row.
     ref = MultiLayerRPN(
         prototypes,
         RPNConfig(learning_rate=1.0, damping=1.0),
@@ -245,7 +344,10 @@ def test_multilayer_rpn_starts_equal_and_backpropagates_rc() -> None:
     )
     with torch.no_grad():
         m = float(ref.net(ref.inputs(0)[2:3])[0])
-    ref.net.backprop_step(ref.inputs(0)[2:3], torch.tensor([min(m + 1.0, 1.0)]), 1.0)
+    for _ in range(
+        RPNConfig().epochs_per_iteration
+    ):  # ``epochs`` steps towards the fixed RC = M + β r
+        ref.net.backprop_step(ref.inputs(0)[2:3], torch.tensor([m + 1.0]), 1.0)
     np.testing.assert_allclose(ml.merits(0), ref.merits(0), atol=1e-12)
 
 

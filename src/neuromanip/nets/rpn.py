@@ -1,34 +1,42 @@
 """Grasping Action Network: reinforced probability networks (RPN), the stochastic action
 selector, and contextual-bandit baselines (Matsuoka 1995, section 2 and 2.3).
 
-The loop (section 2, steps 1–8), one iteration per grasp:
+The loop (section 2, steps 1–8); one iteration is one pass, i.e. one grasp:
     1. H(x) ← the hardness class; M(a_j) ← RPN(H(x), a_j) for each of the 8 actions.
     2. a ← SAS(M(A)): the stochastic action selector draws a with P(a) = M(a) / Σ M
        (``selector="proportional"``, the default) or with the Boltzmann distribution
-       exp(M(a)/T) / Σ exp(M/T) of Lin (1992), whom the seed cites (``"boltzmann"``).
+       exp(M(a)/T) / Σ exp(M/T) (``"boltzmann"``, the stochastic selector of Lin 1992,
+       which the seed lists). The seed names the selector but not its rule.
     3–4. The hand grasps with a; the slip network reads the sensors: S(x).
     5. r = −2 S(x) + 1                                   (slip → −1, firm grasp → +1)
-    6. RC = M(A) + β r on the chosen action (β the "damping constant"), M elsewhere.
-    7. Back-propagate RC: the chosen action's output is trained towards its target on
-       ½ (RC − M)² with learning rate η.
+    6. RC = M(A) + β r on the chosen action (β the "damping constant"), M elsewhere; RC
+       is not clipped (the seed does not; ``clip_target`` is a beyond-the-seed option).
+    7. Back-propagate RC: ``epochs_per_iteration`` steps of gradient descent on
+       ½ (RC − M)² of the chosen action's output with learning rate η, RC held fixed
+       during the iteration.
     8. Repeat.
 
-With the proportional selector and sigmoid merits the RPN plateaus: a slipping
-action's merit decays only like 1/(η n) (its gradient M²(1 − M) vanishes), so even with a
-single rewarded action P(best) = M_best / Σ M stays near 0.56 after 150 grasps; the
-Boltzmann selector does not have this ceiling (tests/test_grasp_nets.py).
+Values the seed leaves open (documented here, configurable in ``RPNConfig``)
+    ``epochs_per_iteration`` = 10. The seed says the classified RPN's "number of epochs can be quite
+    small". With a single step the sigmoid update is Δw = η β r M (1 − M): η and β act
+    only through their product, and Figure 7's left (β = 0.1, η = 5) and middle (β = 5,
+    η = 0.1) panels, which the seed describes differently (the first "never gets
+    trained", the second learns "quickly and correctly"), would be identical. With
+    several epochs on a fixed RC, β sets how far M is pulled (towards M + β r) and η how
+    fast, the roles the seed gives them. 10 is small beside the slip network's hundreds.
+    ``selector`` = proportional (the merit as a probability, "Reinforced Probability
+    Network"); the Boltzmann selector is reported beside it by the study.
+    Defaults η = β = 5 are Figure 7's values (the study sweeps both).
 
-Targets outside the sigmoid's range are clipped to [0, 1] (``clip_target``): with a
-large β every success then pulls the merit to 1 and every slip to 0, at a speed set by
-η, which gives the behaviours of Figure 7 (small β: too little reinforcement; large β:
-fast and correct even for small η; both large: the first reinforced action captures
-the selector — a local minimum).
+With the proportional selector the merits of untried actions stay at 0.5, so P(best)
+= M_best / Σ M needs every other action tried and punished before it nears 1; the
+Boltzmann selector concentrates on the first well-rewarded action (tests/test_grasp_nets.py).
 
 Classified RPN (Figure 5): one two-layer set per hardness class; the inputs are one
 neuron per action (a(1) … a(8), one-hot) and one sigmoid output, M(a_j) = σ(w_{H,j}).
 Weights start at 0 (every action M = 0.5, "equal probability of being chosen"). Only
-the chosen action's synapse changes: Δw = η (RC − M) M (1 − M). A new hardness class
-gets a new set, from scratch.
+the chosen action's synapse changes: Δw = η (RC − M) M (1 − M) per epoch. A new hardness
+class gets a new set, from scratch.
 
 Multiple-hidden-layer RPN (Figure 6): one network over [H(x), a(1) … a(8)], where H(x)
 is the class's prototype (its competitive neuron's weights, 2 numbers), two hidden
@@ -60,7 +68,12 @@ class RPNConfig:
 
     learning_rate: float = knob(5.0, "eta: back-propagation rate of the RPN")
     damping: float = knob(5.0, "beta: the damping constant of RC = M(A) + beta r")
-    clip_target: bool = knob(True, "clip RC to the sigmoid's range [0, 1]")
+    epochs_per_iteration: int = knob(
+        10, "back-propagation epochs on one iteration's RC (seed: 'can be quite small')"
+    )
+    clip_target: bool = knob(
+        False, "beyond the seed: clip RC to the sigmoid's range [0, 1] (makes beta > 1 inert)"
+    )
     selector: str = knob(
         "proportional", "stochastic action selector: proportional (M / sum M) or boltzmann"
     )
@@ -74,6 +87,7 @@ class RPNConfig:
         owner = "RPNConfig"
         check_range(owner, "learning_rate", self.learning_rate, 0.0, 1000.0)
         check_range(owner, "damping", self.damping, 0.0, 1000.0)
+        check_range(owner, "epochs_per_iteration", self.epochs_per_iteration, 1, 10**5)
         check_choice(owner, "selector", self.selector, ("proportional", "boltzmann"))
         check_range(owner, "temperature", self.temperature, 1e-4, 100.0)
         if not self.hidden or any(int(h) < 1 for h in self.hidden):
@@ -83,6 +97,15 @@ class RPNConfig:
 def reward_from_slip(slip_probability: float) -> float:
     """Step 5: r = −2 S(x) + 1."""
     return -2.0 * float(slip_probability) + 1.0
+
+
+def correction(merit: float, reward: float, config: RPNConfig) -> float:
+    """Step 6: the reinforced correction RC = M(a) + β r of the chosen action (clipped to
+    [0, 1] only with ``clip_target``, which the seed does not do)."""
+    target = float(merit) + config.damping * float(reward)
+    if config.clip_target:
+        target = min(max(target, 0.0), 1.0)
+    return target
 
 
 def draw(probabilities: np.ndarray, rng: np.random.Generator) -> int:
@@ -141,9 +164,11 @@ class ClassifiedRPN:
     synapse per grasp, for which torch's per-call overhead would dominate.
     """
 
-    def __init__(self, n_classes: int, config: RPNConfig | None = None) -> None:
+    def __init__(
+        self, n_classes: int, config: RPNConfig | None = None, *, n_actions: int = N_GRASP_ACTIONS
+    ) -> None:
         self.config = config or RPNConfig()
-        self.weight = np.zeros((n_classes, N_GRASP_ACTIONS))
+        self.weight = np.zeros((n_classes, n_actions))
 
     @property
     def n_classes(self) -> int:
@@ -151,7 +176,7 @@ class ClassifiedRPN:
         return int(self.weight.shape[0])
 
     def merits(self, cls: int) -> np.ndarray:
-        """Step 1: M(a_j) = σ(w_{cls, j}) for the 8 actions."""
+        """Step 1: M(a_j) = σ(w_{cls, j}) for every action."""
         return 1.0 / (1.0 + np.exp(-self.weight[cls]))
 
     def probabilities(self, cls: int) -> np.ndarray:
@@ -167,17 +192,19 @@ class ClassifiedRPN:
     def update(self, cls: int, action: int, reward: float) -> None:
         """Steps 6–7 on the chosen action's synapse."""
         cfg = self.config
-        m = 1.0 / (1.0 + math.exp(-self.weight[cls, action]))
-        # Step 6: the reinforced correction RC = M + β r (clipped to the sigmoid's range).
-        target = m + cfg.damping * reward
-        if cfg.clip_target:
-            target = min(max(target, 0.0), 1.0)
-        # Step 7: back-propagate ½ (RC − M)² through the sigmoid: Δw = η (RC − M) M (1 − M).
-        self.weight[cls, action] += cfg.learning_rate * (target - m) * m * (1.0 - m)
+        w = float(self.weight[cls, action])
+        # Step 6: the reinforced correction RC = M(A) + β r, fixed for this iteration.
+        target = correction(1.0 / (1.0 + math.exp(-w)), reward, cfg)
+        # Step 7: back-propagate ½ (RC − M)² through the sigmoid, ``epochs_per_iteration`` times:
+        # Δw = η (RC − M) M (1 − M), M recomputed after every epoch.
+        for _ in range(cfg.epochs_per_iteration):
+            m = 1.0 / (1.0 + math.exp(-w))
+            w += cfg.learning_rate * (target - m) * m * (1.0 - m)
+        self.weight[cls, action] = w
 
     def add_class(self) -> int:
         """A new hardness class gets an untrained set (equal merits); returns its index."""
-        self.weight = np.vstack([self.weight, np.zeros((1, N_GRASP_ACTIONS))])
+        self.weight = np.vstack([self.weight, np.zeros((1, self.weight.shape[1]))])
         return self.n_classes - 1
 
 
@@ -233,10 +260,9 @@ class MultiLayerRPN:
         x = self.inputs(cls)[action : action + 1]
         with torch.no_grad():
             m = float(self.net(x)[0])
-        target = m + cfg.damping * reward
-        if cfg.clip_target:
-            target = min(max(target, 0.0), 1.0)
-        self.net.backprop_step(x, torch.tensor([target], dtype=torch.float64), cfg.learning_rate)
+        target = torch.tensor([correction(m, reward, cfg)], dtype=torch.float64)
+        for _ in range(cfg.epochs_per_iteration):
+            self.net.backprop_step(x, target, cfg.learning_rate)
 
     def add_class(self, prototype: np.ndarray) -> int:
         """A new hardness class: only its prototype is new; returns its index."""

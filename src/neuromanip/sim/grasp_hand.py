@@ -494,7 +494,16 @@ SQUEEZE_M: tuple[float, ...] = (0.0001, 0.00015, 0.0002, 0.0003, 0.0005, 0.001, 
 Roughly log-spaced from 0.1 mm (one potentiometer count is 0.098 mm) to 4 mm of cable:
 the lightest grasp drops even the hardest object now and then, the firmest holds every
 training object and crushes the softest (compression above 30 % of the radius), and the
-lightest grasp that holds moves from index 1–2 (hard) to 5 (100–200 N/m) with compliance."""
+lightest grasp that holds moves from index 1–2 (hard) to 5 (100–200 N/m) with compliance.
+
+Physical sense: all objects share mass (0.1 kg) and friction (0.8), so what decides slip
+is the normal force the squeeze builds, K × compression: on a soft object the same cable
+travel mostly compresses the surface and builds little force, so weak grasps (indices
+0–3, up to 4 on the softest) drop the 100–400 N/m objects, while the firmest (index 7)
+compresses them past 30 % of the radius (crushed). On the hardest objects only index 0
+slips, now and then. There are no heavy or slippery objects in the catalogue, so the
+ranking of the actions is by compliance alone (ground truth per object and action:
+``ground_truth_per_object`` in the grasp study's results.json)."""
 
 
 # --- the simulator ---------------------------------------------------------------------

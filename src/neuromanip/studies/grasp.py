@@ -29,19 +29,28 @@ Ground-truth optimal action of a hardness class
     whose success rate over the class's trials is at least ``success_rate_required``
     (0.95); if none reaches it, the one with the highest success rate.
 
-The RPN's stochastic action selector is proportional (P = M / Σ M) unless ``RPNConfig``
-says otherwise; ``rpn_boltzmann_*`` repeats the loop with Lin's Boltzmann selector.
+The RPN follows steps 1–8 of the seed (``nets/rpn.py``): RC = M + β r unclipped,
+``epochs_per_iteration`` back-propagation epochs on it per grasp, one grasp per
+iteration. Its stochastic action selector is proportional (P = M / Σ M) unless
+``RPNConfig`` says otherwise; ``rpn_boltzmann_*`` repeats the loop with Lin's Boltzmann
+selector, and ``rpn_epochs_sweep`` with one epoch per iteration.
 
 The loops replay the recorded trials: each iteration presents an object of the class,
 classifies one of its recorded curls (re-sensed with fresh noise) into H(x), lets the
 learner choose an action, and replays one recorded trial of that object and action.
 
 The reward is the paper's r = −2 S(x) + 1 with S(x) the trained slip network's output on
-the trial's first post-release window. It does not see grip force, so it cannot rank two
-actions that both hold: ``no_slip_grasp_rate_after_15`` (any action that does not slip,
-what r rewards) and ``success_grasp_rate_after_15`` (no slip and no crush) are reported
-beside the strict ``optimal_grasp_rate_after_15``. The ``grip_cost`` variant
-(beyond the paper) subtracts λ × the mean finger reading / 127 from r.
+the trial's first post-release window. It does not see grip force or crushing, so it
+cannot rank two actions that both hold; worse, a light grasp that holds often leaves a
+finger reading 0 at two levels, which the slip network has seen with slip, so its mean r
+is below a firmer grasp's (``mean_reward_per_class_action``,
+``classes_where_reward_ranks_optimal_first``). What r can identify is the set of
+non-slipping actions: ``no_slip_grasp_rate_after_15``; ``success_grasp_rate_after_15``
+(no slip and no crush: a holding, non-crushing grasp) and the strict
+``optimal_grasp_rate_after_15`` are reported beside it, and the two definitions are
+written into results.json (``grasp_optimum_definition``, ``paper_reward_identifies``).
+The ``grip_cost`` variant (beyond the paper) subtracts λ × the mean finger reading / 127
+from r.
 
 Run folder::
 
@@ -144,6 +153,17 @@ FIG7_SETTINGS: tuple[tuple[float, float], ...] = ((0.1, 5.0), (5.0, 0.1), (5.0, 
 """(β, η) of Figure 7's panels: left β = 0.1, η = 5; middle β = 5, η = 0.1; right both 5."""
 REPLAY_DRAWS = 16
 """Noise draws per recorded trial and curl replayed by the learning loops."""
+OPTIMUM_DEFINITION = (
+    "strict optimum (optimal_grasp_rate_after_15): per hardness class, the action of least "
+    "mean grip force among those that hold without slip and without crushing in at least "
+    "success_rate_required of the class's training trials (simulator ground truth)"
+)
+REWARD_IDENTIFIES = (
+    "r = -2 S(x) + 1 sees only slip: it can single out the set of non-slipping actions "
+    "(no_slip_grasp_rate_after_15), not the least-force one nor crushing "
+    "(success_grasp_rate_after_15 = holding and not crushing); where several actions hold "
+    "it cannot rank them, and S(x) is higher on light holding grasps, so r favours firmer ones"
+)
 CHECKPOINT_KINDS = {"data": "grasp-data", "hardness": "grasp-hardness", "slip": "grasp-slip"}
 
 
@@ -320,6 +340,15 @@ def majority_patterns(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndar
     slip_votes = np.bincount(inverse.reshape(-1), weights=y, minlength=len(patterns))
     labels = (slip_votes * 2 >= counts).astype(np.float64)
     return patterns, labels, counts
+
+
+def best_pattern_accuracy(x: np.ndarray, y: np.ndarray) -> float:
+    """The highest accuracy any detector of these inputs can reach on (x, y): each distinct
+    input row is given its majority label, so trials sharing a row with the other label
+    are the irreducible errors."""
+    _, inverse, counts = np.unique(x, axis=0, return_inverse=True, return_counts=True)
+    slips = np.bincount(inverse.reshape(-1), weights=(y > 0.5).astype(np.float64))
+    return float(np.maximum(slips, counts - slips).sum() / len(y))
 
 
 def classified_maker(n_classes: int, config: RPNConfig) -> Callable[[int], GraspLearner]:
@@ -654,9 +683,25 @@ class GraspStudy:
             out_test = net(torch.as_tensor(vx)).numpy()
             out_train = net(torch.as_tensor(tx)).numpy()
         slip = vy > 0.5
+        train_slip = ty > 0.5
         out: dict[str, Any] = {
             "slip_train_trials": len(ty),
             "slip_train_patterns": len(patterns),
+            # SSE 0.006 is met on the distinct majority-labelled patterns; on the trials
+            # themselves the SSE cannot fall below the trials whose pattern also occurs
+            # with the other label (the information limit of the 6 binary inputs).
+            "slip_train_sse_on_trials": float(((out_train - ty) ** 2).sum()),
+            "slip_train_best_possible_accuracy": best_pattern_accuracy(tx, ty),
+            "slip_test_best_possible_accuracy": best_pattern_accuracy(vx, vy),
+            "slip_test_patterns_unseen_in_training": float(
+                np.mean([not (patterns == row).all(axis=1).any() for row in vx])
+            ),
+            "slip_train_mean_output_with_slip": float(out_train[train_slip].mean())
+            if train_slip.any()
+            else None,
+            "slip_train_mean_output_without_slip": float(out_train[~train_slip].mean())
+            if (~train_slip).any()
+            else None,
             "slip_test_trials": len(vy),
             "slip_test_slip_fraction": float(vy.mean()),
             "slip_converged_epoch": paper_run.converged_epoch,
@@ -845,6 +890,30 @@ class GraspStudy:
             o: np.flatnonzero(curls.object_index == o) for o in range(len(self.objects))
         }
 
+    def reward_table(self) -> dict[str, Any]:
+        """The paper's reward as the learners see it: the mean r = −2 S(x) + 1 of each class
+        and action over the replayed training trials, beside the strict optimum's."""
+        pool = self._class_pool()
+        n_classes = self.hrn.n_neurons
+        table = np.full((n_classes, N_GRASP_ACTIONS), np.nan)
+        for c, objs in pool.items():
+            for a in range(N_GRASP_ACTIONS):
+                rows = np.concatenate([self._trial_index[(int(o), a)] for o in objs])
+                table[c, a] = float(np.mean(1.0 - 2.0 * self.replay_slip[rows]))
+        classes = sorted(pool)
+        strict = [float(table[c, self.optimal[c]]) for c in classes]
+        best = [float(np.nanmax(table[c])) for c in classes]
+        return {
+            "mean_reward_per_class_action": np.where(np.isnan(table), -9.0, table)
+            .round(4)
+            .tolist(),
+            "least_force_holding_mean_reward_per_class": [round(v, 4) for v in strict],
+            "best_mean_reward_per_class": [round(v, 4) for v in best],
+            "classes_where_reward_ranks_optimal_first": int(
+                sum(v >= b - 1e-9 for v, b in zip(strict, best, strict=True))
+            ),
+        }
+
     def _class_pool(self) -> dict[int, np.ndarray]:
         """Training objects per class (classes without objects are absent)."""
         pool: dict[int, np.ndarray] = {}
@@ -928,7 +997,11 @@ class GraspStudy:
         n_classes = self.hrn.n_neurons
         k = cfg.rpn_iterations
         self.prepare_replay()
-        out: dict[str, Any] = {}
+        out: dict[str, Any] = {
+            "grasp_optimum_definition": OPTIMUM_DEFINITION,
+            "paper_reward_identifies": REWARD_IDENTIFIES,
+        }
+        out.update(self.reward_table())
         # (η, β) sweep on tuning runs (stream 1), scored by what the paper's reward can see
         # (choosing a non-slipping action); the best cell is evaluated on fresh runs.
         sweep = {}
@@ -989,12 +1062,29 @@ class GraspStudy:
                     "optimal": out[f"{name}_optimal_rate_after_15"],
                 }
             )
+        # Sensitivity to the open number of back-propagation epochs per iteration.
+        epochs_sweep = {}
+        for epochs in sorted({1, chosen.epochs_per_iteration}):
+            res = self.run_learner(
+                classified_maker(
+                    n_classes, dataclasses.replace(chosen, epochs_per_iteration=epochs)
+                ),
+                iterations=k,
+                runs=cfg.rpn_runs,
+                stream=2,
+            )
+            epochs_sweep[f"epochs{epochs}"] = {
+                name: float(res[name][..., k].mean()) for name in ("optimal", "success", "no_slip")
+            }
+        out["rpn_epochs_sweep"] = epochs_sweep
         main = self.curves["rpn"]
         classes = list(main["classes"])
         out.update(
             {
                 "rpn_learning_rate": eta,
                 "rpn_damping": beta,
+                "rpn_epochs_per_iteration": chosen.epochs_per_iteration,
+                "rpn_selector": chosen.selector,
                 "rpn_sweep": sweep,
                 "rpn_runs": cfg.rpn_runs,
                 "optimal_grasp_rate_after_15": out["rpn_optimal_rate_after_15"],
@@ -1214,9 +1304,14 @@ class GraspStudy:
                 results.get("slip_converged_epoch"),
             ),
             (
-                "optimal grasp chosen after 15 iterations",
+                "optimal grasp chosen after 15 iterations (ours: strict, least-force holding)",
                 "0.975",
                 results.get("optimal_grasp_rate_after_15"),
+            ),
+            (
+                "classes where r ranks the least-force holding grasp first",
+                "—",
+                results.get("classes_where_reward_ranks_optimal_first"),
             ),
             (
                 "a successful grasp (no slip, no crush) chosen after 15",
@@ -1227,6 +1322,11 @@ class GraspStudy:
                 "a non-slipping grasp chosen after 15 (what r rewards)",
                 "—",
                 results.get("no_slip_grasp_rate_after_15"),
+            ),
+            (
+                "a non-slipping grasp chosen after 15, Boltzmann selector (beyond)",
+                "—",
+                results.get("rpn_boltzmann_no_slip_rate_after_15"),
             ),
             ("new object: experiments", "≈ 10", results.get("new_object_experiments")),
             ("new object: retraining epochs", "500", results.get("new_object_epochs")),
