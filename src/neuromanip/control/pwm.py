@@ -388,6 +388,8 @@ class PWMController:
     (actuator, kind): column ``actuator * 7 + kind``; ``edge_network``
     maps (angle rad, 0) to the four hysteresis edges (duty units) of each actuator: column
     ``actuator * 4 + edge``. ``learning=False`` freezes both (e.g. for a reduced network).
+    ``fit_prior=False`` skips fitting the MLP baseline's networks to the physical prior
+    (~3.5 s of Adam), for a controller whose networks are loaded or replaced next.
     """
 
     def __init__(
@@ -398,8 +400,10 @@ class PWMController:
         n_actuators: int = 8,
         limits_rad: ArrayLike | None = None,
         actuator_names: Sequence[str] | None = None,
+        fit_prior: bool = True,
     ) -> None:
         self.config = cfg = config if config is not None else PWMConfig()
+        self._fit_mlp_prior = fit_prior
         top = cfg.max_angle_deg * DEG
         setup = actuator_setup(
             batch, n_actuators, limits_rad, actuator_names, default_upper_rad=top
@@ -482,12 +486,14 @@ class PWMController:
         mlp_t = MLPNetwork(
             self.timing_low, self.timing_high, cfg.mlp_hidden, N_KINDS * self.n_actuators, cfg.seed
         )
-        _fit_prior(mlp_t, timing, self.timing_low, self.timing_high, cfg.seed)
+        if self._fit_mlp_prior:
+            _fit_prior(mlp_t, timing, self.timing_low, self.timing_high, cfg.seed)
         edge_low, edge_high = (0.0, -1.0), (cfg.max_angle_deg * DEG, 1.0)
         mlp_e = MLPNetwork(
             edge_low, edge_high, cfg.mlp_edge_hidden, N_EDGES * self.n_actuators, cfg.seed + 100
         )
-        _fit_prior(mlp_e, edges, edge_low, edge_high, cfg.seed + 100)
+        if self._fit_mlp_prior:
+            _fit_prior(mlp_e, edges, edge_low, edge_high, cfg.seed + 100)
         return mlp_t, mlp_e
 
     def use_networks(

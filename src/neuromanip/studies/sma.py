@@ -139,6 +139,21 @@ class SMAStudyConfig:
         check_range(owner, "band_deg", self.band_deg, 0.01, 90.0)
 
     @classmethod
+    def smoke(cls) -> SMAStudyConfig:
+        """The fast scale (<= 60 s on 2 cores): every phase, figure and table, with short
+        staircases (3 s steps), two ambients, few trials; its numbers are not results."""
+        return cls(
+            step_s=3.0,
+            rest_s=4.0,
+            train_trials=4,
+            fig11_ambients_c=(20.0, 35.0),
+            retune_max_trials=2,
+            drift_trials=3,
+            step_max_trials=2,
+            svd_thresholds=(0.0, 0.02, 0.1, 0.5),
+        )
+
+    @classmethod
     def full(cls) -> SMAStudyConfig:
         """The full scale: every ambient 15–35 C in 5 C steps, longer runs (~1 h)."""
         return cls(
@@ -262,7 +277,7 @@ class SMAStudy:
     def _load_controller(
         self, name: str, *, network: str = "generalised", batch: int
     ) -> PWMController:
-        controller = self._new_pwm(batch, network=network)
+        controller = self._new_pwm(batch, network=network, fit_prior=False)
         tensors, _ = load_checkpoint(
             self.out / "checkpoints" / f"{name}.safetensors", kind=CHECKPOINT_KIND
         )
@@ -273,7 +288,9 @@ class SMAStudy:
     def _new_hand(self, batch: int, ambient_c: float) -> SMAHand:
         return SMAHand(self.hand, batch=batch, ambient_c=ambient_c)
 
-    def _new_pwm(self, batch: int, *, network: str = "generalised") -> PWMController:
+    def _new_pwm(
+        self, batch: int, *, network: str = "generalised", fit_prior: bool = True
+    ) -> PWMController:
         cfg = dataclasses.replace(self.pwm, network=network)  # type: ignore[arg-type]
         hand = self._new_hand(1, 20.0)
         return PWMController(
@@ -282,6 +299,7 @@ class SMAStudy:
             n_actuators=hand.n_actuators,
             limits_rad=hand.actuated_limits_rad,
             actuator_names=hand.actuator_names,
+            fit_prior=fit_prior,
         )
 
     def _new_pid(self, batch: int) -> PIDController:
@@ -296,7 +314,7 @@ class SMAStudy:
 
     def _with_batch(self, controller: PWMController, batch: int) -> PWMController:
         """A controller of another batch size sharing the same (learning) networks."""
-        twin = self._new_pwm(batch, network=controller.config.network)
+        twin = self._new_pwm(batch, network=controller.config.network, fit_prior=False)
         twin.use_networks(
             timing=controller.timing_network,
             edges=controller.edge_network,
