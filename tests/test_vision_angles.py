@@ -122,6 +122,22 @@ def test_matching_rules_on_hand_made_chains() -> None:
     assert result[0] == ((), "ambiguous") and result[1] == ((), "ambiguous")
 
 
+def test_a_lone_pip_candidate_takes_no_blob_from_another_finger() -> None:
+    # The chains of a rendered picture with red objects (seed 0, pose 258 of the study):
+    # the index finger's lone PIP candidate 3 is in truth its PIP and the ring's DIP merged;
+    # blob 4 is the middle finger's PIP. Had the lone candidate taken blob 3, the ring would
+    # have been left with (7, 4): a 24 deg wrong PIP angle. The ring must stay unsure.
+    trees = [[(3,)], [(-1, -1, -1), (4,)], [(7, 3), (7, 4)], [(10, 9, 11)]]
+    assert _resolve(trees) == [
+        ((), "ambiguous"),
+        ((), "ambiguous"),
+        ((7,), "ambiguous"),
+        ((10, 9, 11), "not_found"),
+    ]
+    # a lone candidate never takes a blob, even without the exclusive rule
+    assert _resolve(trees, exclusive=False)[2] == ((7,), "ambiguous")
+
+
 def test_self_occlusion_table() -> None:
     tilt, bias, visible = _bias_table(0.375)
     assert tilt[0] == 0.0 and abs(bias[0]) < 0.02 and visible[0] > 0.97

@@ -173,6 +173,36 @@ def test_image_model_identity_and_paper_sequence_arithmetic() -> None:
     assert wb[0] > wb[1] > wb[2]
 
 
+def _card_step_by_step(model: ImageModel, image: np.ndarray) -> np.ndarray:
+    """The module notes' steps 1, 3, 4 one after the other, in float64."""
+    rgb = image.astype(np.float64) * np.asarray(model.white_balance)
+    y = rgb @ np.array([0.299, 0.587, 0.114])
+    cb, cr = 0.564 * (rgb[..., 2] - y), 0.713 * (rgb[..., 0] - y)
+    y = 128.0 + model.contrast / 128.0 * (y - 128.0) + (model.brightness - 128.0)
+    cb, cr = cb * model.saturation / 128.0, cr * model.saturation / 128.0
+    out = np.stack([y + 1.402 * cr, y - 0.344136 * cb - 0.714136 * cr, y + 1.772 * cb], -1)
+    return np.clip(np.rint(out), 0, 255)
+
+
+@pytest.mark.parametrize(
+    "model",
+    [
+        ImageModel(brightness=16.0, saturation=255.0),
+        ImageModel(contrast=64.0, brightness=100.0),
+        ImageModel(white_balance=(1.5, 1.0, 0.5), saturation=200.0),
+        ImageModel(white_balance=(0.0, 1.0, 1.0)),
+    ],
+)
+def test_image_model_is_the_steps_as_one_affine_map(model: ImageModel) -> None:
+    image = np.random.default_rng(4).integers(0, 256, (120, 160, 3), dtype=np.uint8)
+    ours = model.apply(image).astype(np.float64)
+    steps = _card_step_by_step(model, image)
+    # float32 against float64 arithmetic: a level apart only where the exact value is a
+    # rounding tie to within float32's precision
+    assert np.abs(ours - steps).max() <= 1.0
+    assert (ours != steps).mean() < 1e-4
+
+
 def test_image_model_noise_is_seeded() -> None:
     img = np.full((8, 8, 3), 128, np.uint8)
     model = ImageModel(noise_std=5.0)

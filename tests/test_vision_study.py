@@ -12,12 +12,14 @@ import typer
 from typer.testing import CliRunner
 
 from neuromanip.cli_camera import register
+from neuromanip.control.pwm import DEG, PWMController, Segment, run_control
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import SMAHand
 from neuromanip.studies.camera import CameraStudyConfig, random_poses, run_camera_study
+from neuromanip.studies.camera_loop import ClosedLoopConfig, run_closed_loop
 from neuromanip.vision.angles import ESTIMATED_INDEX
 from neuromanip.vision.camera import HandCamera, RenderingUnavailable
-from neuromanip.vision.feedback import CameraAngles, simulator_angles
+from neuromanip.vision.feedback import CameraAngles, CameraMeasure, simulator_angles
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -29,7 +31,9 @@ def _needs_gl() -> None:
 
 
 def test_study_writes_results_and_figures(tmp_path: Path) -> None:
-    config = CameraStudyConfig(poses=4, speed_frames=4, conditions=("box", "copper"))
+    config = CameraStudyConfig(
+        poses=4, speed_frames=4, conditions=("box", "copper"), closed_loop=False
+    )
     run_camera_study(config, tmp_path)
     results = json.loads((tmp_path / "results.json").read_text())
     for key in ("median_error_deg", "max_error_deg", "missing_rate", "conditions"):
@@ -84,7 +88,18 @@ def test_camera_command(tmp_path: Path) -> None:
     out = tmp_path / "run"
     result = CliRunner().invoke(
         _app(),
-        ["camera", "--out", str(out), "--poses", "2", "--speed-frames", "2", "--condition", "box"],
+        [
+            "camera",
+            "--out",
+            str(out),
+            "--poses",
+            "2",
+            "--speed-frames",
+            "2",
+            "--condition",
+            "box",
+            "--no-closed-loop",
+        ],
     )
     assert result.exit_code == 0, result.output
     assert "median error" in result.output
@@ -110,3 +125,51 @@ def test_camera_as_measure_angles() -> None:
         assert sensor.frames == 2
     finally:
         sensor.close()
+
+
+def test_camera_measure_takes_frames_at_its_rate_and_checks_its_hand() -> None:
+    hand = SMAHand(batch=1)
+    sensor = CameraAngles()
+    try:
+        camera = CameraMeasure(hand, sensor, rate_hz=10.0)  # prepares the hand
+        hand.advance(np.array([0.6] * 8), 20.0, 1400)  # every wire heated: 6-13 deg
+        assert np.degrees(hand.actuated_angles_rad).min() > 5.0
+        controller = PWMController(
+            batch=1,
+            n_actuators=hand.n_actuators,
+            limits_rad=hand.actuated_limits_rad,
+            actuator_names=hand.actuator_names,
+        )
+        trace = run_control(
+            controller, hand, [Segment(0.5, 40 * DEG)], 20.0, record=True, measure=camera
+        )
+        # ticks at t = 0, 0.02, ..., 0.48 s: frames at 0, 0.1, 0.2, 0.3, 0.4 s
+        assert camera.frames == 5 and sensor.frames == 5
+        seen = trace.measured_rad  # what the controller was given, tick by tick
+        np.testing.assert_array_equal(seen[1:5], np.repeat(seen[:1], 4, axis=0))
+        assert 0.0 <= camera.missing_rate <= 1.0
+        # the frame at 0.4 s shows the pose of then, to the estimator's accuracy
+        true_then = trace.angle_rad[19]  # the angle at the end of tick 19 = t 0.40 s
+        last = seen[20]
+        ok = ~np.isnan(camera._last[0])
+        np.testing.assert_allclose(last[ok], true_then[ok], atol=np.radians(1.5))
+        with pytest.raises(UserError, match="not its hand"):
+            camera(hand.actuated_angles_rad + 0.1, 1.0)
+        with pytest.raises(UserError, match="rate_hz"):
+            CameraMeasure(hand, sensor, rate_hz=0.0)
+    finally:
+        sensor.close()
+
+
+def test_closed_loop_both_ways_on_a_short_staircase() -> None:
+    config = ClosedLoopConfig(hands=1, train_hands=1, train_trials=1, step_s=0.5, rest_s=0.2)
+    loop = run_closed_loop(config)
+    for source in ("truth", "camera"):
+        table = loop[source]["table"]
+        assert [row["desired_deg"] for row in table] == list(range(10, 100, 10))
+        assert all(row["min_deg"] <= row["max_deg"] for row in table)
+        assert loop[source]["max_abs_error_deg"] == max(r["max_abs_error_deg"] for r in table)
+    camera = loop["camera"]
+    assert camera["pictures"] == round((0.2 + 9 * 0.5) * 50)  # one per 50 Hz tick
+    assert 0.0 <= camera["missing_rate"] <= 1.0
+    assert set(camera["missing_rate_by_actuator"]) == set(SMAHand().actuator_names)

@@ -3,11 +3,13 @@
 ``cli.py`` adds it with ``register(app)``::
 
     neuromanip camera --out DIR [--poses N] [--seed S] [--condition NAME ...]
+                      [--no-closed-loop] [--loop-hands N] [--loop-train-trials N]
 
 It writes ``DIR/results.json`` (``median_error_deg``, ``max_error_deg``, ``missing_rate``,
 the per-condition breakdown ``conditions``, ``segment_fps``, ``render_fps``) and the
-Figure 13–18 pictures under ``DIR/figures``. Rendering needs an OpenGL context: on a
-machine without a display set ``MUJOCO_GL=egl``.
+Figure 13–18 pictures under ``DIR/figures``, and the Figure 11 closed loop through the
+camera (``closed_loop_max_error_deg_camera`` next to ``..._truth``). Rendering needs an
+OpenGL context: on a machine without a display set ``MUJOCO_GL=egl``.
 """
 
 from __future__ import annotations
@@ -35,6 +37,15 @@ def camera(
     speed_frames: Annotated[
         int, typer.Option(help=doc_of(CameraStudyConfig, "speed_frames"))
     ] = CameraStudyConfig.speed_frames,
+    closed_loop: Annotated[
+        bool, typer.Option(help=doc_of(CameraStudyConfig, "closed_loop"))
+    ] = CameraStudyConfig.closed_loop,
+    loop_hands: Annotated[
+        int, typer.Option(help=doc_of(CameraStudyConfig, "loop_hands"))
+    ] = CameraStudyConfig.loop_hands,
+    loop_train_trials: Annotated[
+        int, typer.Option(help=doc_of(CameraStudyConfig, "loop_train_trials"))
+    ] = CameraStudyConfig.loop_train_trials,
     condition: Annotated[
         list[str] | None,
         typer.Option(help=f"condition to run (repeatable; default all): {', '.join(CONDITIONS)}"),
@@ -51,6 +62,9 @@ def camera(
             seed=seed,
             speed_frames=speed_frames,
             conditions=tuple(condition) if condition else CONDITIONS,
+            closed_loop=closed_loop,
+            loop_hands=loop_hands,
+            loop_train_trials=loop_train_trials,
         )
         results = run_camera_study(config, out)
     median = results["median_error_deg"]
@@ -63,3 +77,10 @@ def camera(
         if median is not None
         else f"green box: no angle measured; results: {out / 'results.json'}"
     )
+    if "closed_loop_max_error_deg_camera" in results:
+        typer.echo(
+            f"closed loop (Fig. 11): max |error| {results['closed_loop_max_error_deg_truth']:.1f} "
+            f"deg with the simulator's angles, {results['closed_loop_max_error_deg_camera']:.1f} "
+            f"deg with the camera's ({results['closed_loop_missing_rate']:.0%} of readings "
+            "missing, held)"
+        )

@@ -20,23 +20,34 @@ is the fraction not measured, ``wrong_rate`` the fraction of measured angles off
 than 3°.
 
 Speed: ``segment_fps`` is segmentation + angle estimation of a picture, ``render_fps``
-rendering + image model + segmentation, both on one thread (OpenCV's threads set to 1).
+rendering + image model + segmentation, both on one thread (OpenCV's threads set to 1),
+frames per CPU second of the process (one dedicated core); ``*_wall`` by the wall clock,
+with ``load_average`` (``benchmarks/camera_speed.py`` is the fuller measurement).
 
-Closed loop: ``neuromanip.vision.feedback.CameraAngles`` is a ``measure_angles(hand)`` for
-the SMA controller; the Figure 11 comparison runs once that controller exists.
+Closed loop (``studies.camera_loop``): the SMA PWM controller trained on the simulator's
+angles, then one Fig. 11 staircase of ``loop_hands`` hands with the simulator's angles and
+one with the camera's (``vision.feedback.CameraMeasure``; a joint the camera misses is
+held at its last valid reading). ``closed_loop.json`` keeps that part: a rerun with the same
+options reuses it.
+
+Scales: ``CameraStudyConfig()`` is the full study; ``quick_config()`` the one
+``neuromanip reproduce --scale quick`` runs (under a minute on two cores).
 
 Run folder::
 
     config.json   results.json
     figures/fig13_normal.png  fig14_green_box.png  fig16_brightness_16.png
             fig17_saturation_255.png  fig18_recognised.png  copper_hand.png
-            sequence.{png,svg}  errors.{png,svg}
+            sequence.{png,svg}  errors.{png,svg}  fig11_closed_loop.{png,svg}
+    closed_loop.json
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
+import os
 import time
 from pathlib import Path
 from typing import Any
@@ -51,6 +62,8 @@ from neuromanip.figures import new_figure, save_figure
 from neuromanip.runs import atomic_write_bytes, atomic_write_json, to_jsonable
 from neuromanip.sim.sma_hand import HandConfig
 from neuromanip.sim.sma_hand_mjcf import SceneConfig, forward_kinematics, passive_pose_rad
+from neuromanip.studies.camera_loop import ClosedLoopConfig, closed_loop_figure, run_closed_loop
+from neuromanip.studies.sma import PAPER_FIG11
 from neuromanip.vision.angles import (
     ESTIMATED_INDEX,
     AngleEstimate,
@@ -99,6 +112,9 @@ class CameraStudyConfig:
     noise_std: float = knob(4.0, "sensor noise (8-bit levels) for the 'noise' condition")
     speed_frames: int = knob(200, "frames timed for segment_fps and render_fps")
     conditions: tuple[str, ...] = knob(CONDITIONS, "conditions to run (see the module notes)")
+    closed_loop: bool = knob(True, "run the Fig. 11 closed loop through the camera")
+    loop_hands: int = knob(10, "hands per source in the closed loop: the seed's 10 trials")
+    loop_train_trials: int = knob(10, "training staircases of the closed loop's controller")
 
     def __post_init__(self) -> None:
         owner = "CameraStudyConfig"
@@ -106,6 +122,8 @@ class CameraStudyConfig:
         check_range(owner, "red_objects", self.red_objects, 1, 64)
         check_range(owner, "noise_std", self.noise_std, 0.0, 100.0)
         check_range(owner, "speed_frames", self.speed_frames, 1, 100_000)
+        check_range(owner, "loop_hands", self.loop_hands, 1, 1000)
+        check_range(owner, "loop_train_trials", self.loop_train_trials, 0, 1000)
         for name in self.conditions:
             if name not in CONDITIONS:
                 raise UserError(
@@ -113,6 +131,13 @@ class CameraStudyConfig:
                 )
         if "box" not in self.conditions:
             raise UserError(f"{owner}: conditions must include 'box' (the headline numbers)")
+
+
+def quick_config() -> CameraStudyConfig:
+    """The quick scale (``neuromanip reproduce --scale quick``): every condition, figure
+    and table on 20 poses per condition, 100 timed frames, and the closed loop with one
+    hand per source after 3 training staircases (under a minute on two cores)."""
+    return CameraStudyConfig(poses=20, speed_frames=100, loop_hands=1, loop_train_trials=3)
 
 
 def condition_setup(name: str, config: CameraStudyConfig) -> tuple[SceneConfig, ImageModel]:
@@ -201,32 +226,37 @@ def measure_speed(
     poses: FloatArray,
     frames: int,
 ) -> dict[str, float]:
-    """Frames per second of segmentation + angle estimation, and of rendering + image
-    model + segmentation (+ estimation), on one thread."""
+    """Frames per second of segmentation + angle estimation (``segment_fps``), of
+    rendering + image model + segmentation (``render_fps``) and of the whole loop
+    (``render_estimate_fps``), on one thread (OpenCV's threads set to 1; the GL
+    rasteriser's own thread counts in the CPU clock). Each by the CPU clock of this process
+    (frames per CPU second: the rate of one dedicated core) and, as ``*_wall``, by the wall
+    clock, which on a shared machine falls with the load."""
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
         pose_list = [poses[i % len(poses)] for i in range(frames)]
         images = [camera.capture(p, TUNED_SETTINGS) for p in pose_list[: min(frames, 64)]]
-        start = time.perf_counter()
-        for i in range(frames):
-            estimator.estimate(images[i % len(images)])
-        segment_s = time.perf_counter() - start
-        start = time.perf_counter()
-        for p in pose_list:
-            estimator.segmenter.blobs(camera.capture(p, TUNED_SETTINGS))
-        render_s = time.perf_counter() - start
-        start = time.perf_counter()
-        for p in pose_list:
-            estimator.estimate(camera.capture(p, TUNED_SETTINGS))
-        full_s = time.perf_counter() - start
+        stages = {
+            "segment_fps": lambda i: estimator.estimate(images[i % len(images)]),
+            "render_fps": lambda i: estimator.segmenter.blobs(
+                camera.capture(pose_list[i], TUNED_SETTINGS)
+            ),
+            "render_estimate_fps": lambda i: estimator.estimate(
+                camera.capture(pose_list[i], TUNED_SETTINGS)
+            ),
+        }
+        out: dict[str, float] = {}
+        for key, work in stages.items():
+            wall, cpu = time.perf_counter(), time.process_time()
+            for i in range(frames):
+                work(i)
+            out[key] = frames / max(time.process_time() - cpu, 1e-9)
+            out[f"{key}_wall"] = frames / (time.perf_counter() - wall)
     finally:
         cv2.setNumThreads(threads)
-    return {
-        "segment_fps": frames / segment_s,
-        "render_fps": frames / render_s,
-        "render_estimate_fps": frames / full_s,
-    }
+    out["load_average"] = os.getloadavg()[0]
+    return out
 
 
 # ---------------------------------------------------------------------- figures
@@ -358,9 +388,7 @@ def run_camera_study(config: CameraStudyConfig, out: str | Path) -> dict[str, An
         "missing_rate": box["missing_rate"],
         "wrong_rate": box["wrong_rate"],
         "conditions": conditions,
-        "segment_fps": speed["segment_fps"],
-        "render_fps": speed["render_fps"],
-        "render_estimate_fps": speed["render_estimate_fps"],
+        **speed,
         "targets": {
             "median_error_deg": 1.0,
             "max_error_deg": 3.0,
@@ -369,16 +397,51 @@ def run_camera_study(config: CameraStudyConfig, out: str | Path) -> dict[str, An
         },
         "poses": config.poses,
         "image_size": [SceneConfig().width_px, SceneConfig().height_px],
-        "closed_loop": (
-            "not run: neuromanip.control has no SMA PWM controller yet; pass it "
-            "neuromanip.vision.feedback.CameraAngles() as measure_angles"
-        ),
     }
+    if config.closed_loop:
+        results.update(_closed_loop(config, out))
     results["sequence"] = picture_sequence(out, demo_pose())
     _error_figure(out, errors)
     results["wall_s"] = time.perf_counter() - start
     atomic_write_json(out / "results.json", _finite(results))
     return results
+
+
+def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
+    """The closed-loop part (reused from ``closed_loop.json`` when its options match) and
+    its figure, as flat results."""
+    loop_config = ClosedLoopConfig(
+        hands=config.loop_hands, train_trials=config.loop_train_trials, seed=config.seed
+    )
+    path = out / "closed_loop.json"
+    options = to_jsonable(loop_config)
+    loop: dict[str, Any] | None = None
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved.get("options") == json.loads(json.dumps(options)):
+            loop = saved["results"]
+    if loop is None:
+        loop = run_closed_loop(loop_config)
+        atomic_write_json(path, {"options": options, "results": _finite(loop)})
+    closed_loop_figure(loop, PAPER_FIG11, out / "figures" / "fig11_closed_loop")
+    camera, truth = loop["camera"], loop["truth"]
+    return {
+        "closed_loop_max_error_deg_camera": camera["max_abs_error_deg"],
+        "closed_loop_max_error_deg_truth": truth["max_abs_error_deg"],
+        "closed_loop_within_band_rate_camera": camera["within_band_rate"],
+        "closed_loop_within_band_rate_truth": truth["within_band_rate"],
+        "closed_loop_missing_rate": camera["missing_rate"],
+        "closed_loop_held_tick_rate": camera["held_tick_rate"],
+        "closed_loop_missing_rate_by_actuator": camera["missing_rate_by_actuator"],
+        "closed_loop_table_camera": camera["table"],
+        "closed_loop_table_truth": truth["table"],
+        "paper_fig11_table": [
+            {"desired_deg": d, "min_deg": lo, "max_deg": hi} for d, lo, hi in PAPER_FIG11
+        ],
+        "closed_loop_hands": loop["hands"],
+        "closed_loop_joints": loop["joints"],
+        "closed_loop_camera_rate_hz": loop["camera_rate_hz"],
+    }
 
 
 def _finite(value: Any) -> Any:

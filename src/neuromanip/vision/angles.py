@@ -821,8 +821,9 @@ def _accepted(chains: list[tuple[int, ...]]) -> tuple[tuple[int, ...], str]:
 def _resolve(
     trees: list[list[tuple[int, ...]]], *, exclusive: bool = True
 ) -> list[tuple[tuple[int, ...], str]]:
-    """Settle the fingers' chains together: a blob that one finger takes for certain is cut
-    out of every other finger's chains (they end before it), until nothing changes. With
+    """Settle the fingers' chains together: a blob that one finger takes for certain, in a
+    chain of two or more markers, is cut out of every other finger's chains (they end
+    before it), until nothing changes. With
     ``exclusive``, a finger's chain then ends before any blob that another finger's
     remaining chains of two or more markers could still take."""
     first: dict[int, int] = {}
@@ -835,6 +836,8 @@ def _resolve(
         result = [_accepted(t) for t in trees]
         owner: dict[int, int] = {}
         for f, (chain, _) in enumerate(result):
+            if len(chain) < 2:
+                continue  # a lone PIP candidate is not used (see _match), so takes nothing
             for b in chain:
                 owner[b] = -1 if b in owner and owner[b] != f else f
         changed = False

@@ -37,6 +37,7 @@ import dataclasses
 import math
 from typing import Any
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 
@@ -159,33 +160,46 @@ class ImageModel:
         return self == ImageModel()
 
     def apply(self, image: Image, rng: np.random.Generator | None = None) -> Image:
-        """The picture as the capture card delivers it (uint8, same shape)."""
+        """The picture as the capture card delivers it (uint8, same shape).
+
+        Steps 1, 3 and 4 are linear in RGB, so they run as one affine colour transform
+        (``card_matrix``; OpenCV ``transform`` in float32, as the steps one by one were);
+        with sensor noise, added after the white balance, steps 3 and 4 are the
+        transform."""
         check_image(image)
         if self.is_identity:
             return image.copy()
         rgb = image.astype(np.float32)
-        # 1. white balance
-        if self.white_balance != (1.0, 1.0, 1.0):
-            rgb *= np.asarray(self.white_balance, dtype=np.float32)
-        # 2. sensor noise
         if self.noise_std > 0:
             if rng is None:
                 raise UserError("ImageModel: noise_std > 0 needs a random generator (rng=)")
-            rgb += rng.normal(0.0, self.noise_std, size=rgb.shape).astype(np.float32)
-        # 3. capture card in YCbCr (BT.601 full range)
-        luma = rgb @ np.array([0.299, 0.587, 0.114], dtype=np.float32)
-        cb = 0.564 * (rgb[..., 2] - luma)
-        cr = 0.713 * (rgb[..., 0] - luma)
-        luma = 128.0 + (self.contrast / 128.0) * (luma - 128.0) + (self.brightness - 128.0)
+            rgb *= np.asarray(self.white_balance, dtype=np.float32)  # step 1
+            rgb += rng.normal(0.0, self.noise_std, size=rgb.shape).astype(np.float32)  # 2
+            out = cv2.transform(rgb, self.card_matrix(white_balance=False))
+        else:
+            out = cv2.transform(rgb, self.card_matrix())
+        # clipped below at 0, then rounded (half to even, as numpy's rint) and saturated
+        return np.asarray(cv2.convertScaleAbs(cv2.max(out, 0.0)), dtype=np.uint8)
+
+    def card_matrix(self, *, white_balance: bool = True) -> FloatArray:
+        """The 3 × 4 affine map [M | offset] (8-bit levels, RGB → RGB) of steps 3 and 4,
+        preceded by step 1 if ``white_balance``."""
+        to_ycc = np.array(
+            [
+                [0.299, 0.587, 0.114],
+                [-0.564 * 0.299, -0.564 * 0.587, 0.564 * (1.0 - 0.114)],  # 0.564 (B − Y)
+                [0.713 * (1.0 - 0.299), -0.713 * 0.587, -0.713 * 0.114],  # 0.713 (R − Y)
+            ]
+        )
+        to_rgb = np.array([[1.0, 0.0, 1.402], [1.0, -0.344136, -0.714136], [1.0, 1.772, 0.0]])
         gain = self.saturation / 128.0
-        cb *= gain
-        cr *= gain
-        # 4. back to RGB (inverse of the BT.601 matrix), clipped to 8 bits
-        out = np.empty_like(rgb)
-        out[..., 0] = luma + 1.402 * cr
-        out[..., 1] = luma - 0.344136 * cb - 0.714136 * cr
-        out[..., 2] = luma + 1.772 * cb
-        return np.clip(np.rint(out), 0, 255).astype(np.uint8)
+        card = np.diag([self.contrast / 128.0, gain, gain])
+        linear = to_rgb @ card @ to_ycc
+        if white_balance:
+            linear = linear @ np.diag(np.asarray(self.white_balance, dtype=np.float64))
+        luma_offset = 128.0 * (1.0 - self.contrast / 128.0) + (self.brightness - 128.0)
+        offset = to_rgb @ np.array([luma_offset, 0.0, 0.0])
+        return np.hstack([linear, offset[:, None]])
 
 
 #: The seed's picture sequence (section 7): the card's defaults, then brightness 128 → 16

@@ -12,10 +12,18 @@ A controller that closes its loop through ``measure_angles(hand) -> (batch, n_ac
 The camera scene holds the undriven joints at ``passive_pose_rad()`` (fingers fanned):
 ``CameraAngles`` sets that pose on the hand it is given, so that picture and estimator
 agree.
+
+``CameraMeasure`` is the same camera as the ``measure(angles_true_rad, t_s)`` hook of
+``control.pwm.run_control``: a video camera delivers frames at ``rate_hz`` (25 frames/s:
+the seed's Sony Handycam through a TV card, PAL video), so a new picture is taken at the
+first control tick at or after each frame time and its angles are given to the controller
+until the next one; a joint not measured in a frame is NaN, which ``run_control`` replaces
+by the last valid measurement (held).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -92,3 +100,54 @@ class CameraAngles:
     def close(self) -> None:
         """Free the camera's GL context."""
         self.camera.close()
+
+
+class CameraMeasure:
+    """``measure(angles_true_rad, t_s)`` for ``run_control``: ``hand`` seen by the camera
+    at ``rate_hz`` frames per second (see the module notes).
+
+    ``frames`` counts the frame times (each a picture of every hand of the batch),
+    ``missing_frames`` (n_actuators,) the pictures in which each actuator's angle was not
+    measured (summed over the batch)."""
+
+    def __init__(
+        self,
+        hand: SMAHand,
+        sensor: CameraAngles,
+        *,
+        rate_hz: float = 25.0,
+    ) -> None:
+        if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= 1000.0):
+            raise UserError(f"rate_hz={rate_hz!r}: the camera's frame rate must be in (0, 1000]")
+        self.hand = hand
+        self.sensor = sensor
+        self.period_s = 1.0 / rate_hz
+        sensor.prepare(hand)
+        self.frames = 0
+        self.missing_frames = np.zeros(hand.n_actuators, dtype=np.int64)
+        self._start_s: float | None = None
+        self._frame = -1
+        self._last = np.full((hand.batch, hand.n_actuators), np.nan)
+
+    def __call__(self, angles_true_rad: FloatArray, t_s: float) -> FloatArray:
+        """The latest frame's angles (rad, (batch, n_actuators), NaN where unseen)."""
+        if not np.array_equal(angles_true_rad, self.hand.actuated_angles_rad):
+            raise UserError(
+                "CameraMeasure was called with angles that are not its hand's: pass the hand "
+                "it was made for to run_control"
+            )
+        if self._start_s is None:
+            self._start_s = t_s
+        frame = math.floor((t_s - self._start_s) / self.period_s + 1e-6)  # frame k at start + kT
+        if frame > self._frame:
+            self._frame = frame
+            self._last = self.sensor(self.hand)
+            self.frames += 1
+            self.missing_frames += np.isnan(self._last).sum(axis=0)
+        return self._last.copy()
+
+    @property
+    def missing_rate(self) -> float:
+        """Fraction of (frame, hand, actuator) readings without a measurement."""
+        total = self.frames * self.hand.batch * self.hand.n_actuators
+        return float(self.missing_frames.sum() / total) if total else 0.0
