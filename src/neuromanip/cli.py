@@ -35,11 +35,13 @@ def _register_subcommands() -> None:
     """Studies that live in their own CLI modules add their commands here."""
     from neuromanip.cli_camera import register as register_camera
     from neuromanip.cli_grasp import register as register_grasp
+    from neuromanip.cli_project import register as register_project
     from neuromanip.cli_prune import register as register_prune
     from neuromanip.cli_sma import register as register_sma
     from neuromanip.cli_tele import register as register_tele
 
     register_prune(reach_app)
+    register_project(reach_app)
     register_camera(app)
     register_grasp(app)
     register_tele(app)
