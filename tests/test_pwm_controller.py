@@ -444,3 +444,25 @@ def test_pwm_and_pid_share_the_actuator_setup() -> None:
         for cls in (PWMController, PIDController):
             with pytest.raises(UserError, match=match):
                 cls(**kwargs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("network", ["generalised", "mlp"])
+def test_edge_global_share_shifts_every_angle_alike(network: str) -> None:
+    """With edge_global_share = g, a measured change c at one angle moves that wire's
+    edges at every other angle by g·c first (an ambient change shifts them all)."""
+    ctrl = _controller(network=network, edge_global_share=0.5)
+    far = np.full((1, 8), 80 * DEG)
+    before = ctrl.edges(far)
+    ctrl._shift_edges(np.full(32, 0.01))
+    np.testing.assert_allclose(ctrl.edges(far), before + 0.01, atol=1e-12)
+    # one measured onset at 10 deg on actuator 3: +0.05 on its heating edge
+    edges10 = ctrl.edges(np.full((1, 8), 10 * DEG))
+    # only the shift: no Eq. 10 / SGD step after it
+    ctrl.config = with_overrides(ctrl.config, edge_learning_rate=0.0, mlp_learning_rate=0.0)
+    ctrl._learn_edges(
+        np.array([0]), np.array([3]), np.array([10 * DEG]), np.array([HEAT_UP]),
+        np.array([edges10[0, 3, HEAT_UP] + 0.05]),
+    )  # fmt: skip
+    after = ctrl.edges(far)
+    np.testing.assert_allclose(after[0, 3], before[0, 3] + 0.01 + 0.025, atol=1e-12)
+    np.testing.assert_allclose(np.delete(after[0], 3, 0), np.delete(before[0], 3, 0) + 0.01)

@@ -194,6 +194,11 @@ class PWMConfig:
     cool_edge_init: float = knob(
         0.28, "initial cooling edge (duty units): (M_s - 20 C)/164 K at M_s = 72 C, less stress"
     )
+    edge_global_share: float = knob(
+        0.0,
+        "share of an edge's measured change applied to that wire's edges at every angle "
+        "(an ambient change shifts all edges by dT_amb/dT_1)",
+    )
     hold_fraction: float = knob(
         0.5, "where in the hysteresis window the hold duty puts the wire (0 cool edge, 1 heat)"
     )
@@ -267,6 +272,7 @@ class PWMConfig:
         for name in ("learning_rate", "edge_learning_rate"):
             check_range(owner, name, getattr(self, name), 0.0, 0.33)
         check_range(owner, "edge_common_mode", self.edge_common_mode, 0.0, 1.0)
+        check_range(owner, "edge_global_share", self.edge_global_share, 0.0, 1.0)
         check_range(owner, "heat_edge_init", self.heat_edge_init, 0.0, 1.0)
         check_range(owner, "cool_edge_init", self.cool_edge_init, 0.0, self.heat_edge_init)
         check_range(owner, "hold_fraction", self.hold_fraction, 0.0, 1.0)
@@ -735,14 +741,22 @@ class PWMController:
             return
         n_out = N_EDGES * self.n_actuators
         x = torch.as_tensor(np.stack([angle, np.zeros_like(angle)], axis=1))
-        with torch.no_grad():
-            pred = self.edge_network(x)
         rows = torch.arange(len(b))
         col = torch.as_tensor(a * N_EDGES + edge)
+        counts = np.bincount(a, minlength=self.n_actuators)
+        if self.config.edge_global_share > 0.0:
+            # an ambient change moves every edge of a wire alike: that share of the mean
+            # measured change shifts the actuator's edges at all angles first
+            with torch.no_grad():
+                change = (torch.as_tensor(value) - self.edge_network(x)[rows, col]).numpy()
+            mean = np.bincount(a, weights=change, minlength=self.n_actuators)
+            shift = self.config.edge_global_share * mean / np.maximum(counts, 1)
+            self._shift_edges(np.repeat(shift, N_EDGES))
+        with torch.no_grad():
+            pred = self.edge_network(x)
         change = torch.as_tensor(value) - pred[rows, col]
         targets = pred.clone()
         weights = torch.zeros(len(b), n_out, dtype=torch.float64)
-        counts = np.bincount(a, minlength=self.n_actuators)
         per = torch.as_tensor(1.0 / counts[a])
         for e in range(N_EDGES):
             cols = torch.as_tensor(a * N_EDGES + e)
@@ -757,6 +771,20 @@ class PWMController:
             rule=self.rule,
             learning_rate=self._rate(edges=True),
         )
+
+    def _shift_edges(self, shift: FloatArray) -> None:
+        """Add ``shift`` (duty units, one per edge-network output) at every angle: the
+        consequents of the constant second input (generalised) or the output bias (MLP)."""
+        net = self.edge_network
+        with torch.no_grad():
+            delta = torch.as_tensor(shift)
+            if isinstance(net, GeneralisedNetwork):
+                # every consequent of the constant second input: its memberships sum to 1
+                # (Ruspini), so each output moves by exactly ``shift``
+                net.layer(0).consequents[1].add_(delta[:, None])
+            else:
+                assert isinstance(net, MLPNetwork)
+                net.out.bias.add_(delta)
 
     # -------------------------------------------------------------- the control law
     def step(self, angles_rad: FloatArray) -> FloatArray:
