@@ -55,7 +55,11 @@ duty the joint's ~50 ms lag makes that too late for 10 deg steps (measured: wors
 Everything is batched: ``batch`` hands × ``n_actuators`` wires, one shared pair of networks
 (a fleet of identical hands learns together; with ``batch`` = 1 it is the seed's single
 hand). A reference at an actuator's lower limit (0) is the rest position: the wire is
-switched off.
+switched off. The element-wise arithmetic of each tick (masks, duty, bookkeeping, observer)
+is compiled (``pwm_kernels``); the events it flags (learning, hold changes) run here.
+
+``run_control(..., measure=f)``: the controller sees ``f(true angles, t)`` instead of the
+true angles (e.g. a camera); NaN = missing, the last valid measurement is held.
 """
 
 from __future__ import annotations

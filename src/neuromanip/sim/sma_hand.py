@@ -324,7 +324,7 @@ def _field(
 
 
 class SMAHand:
-    """``batch`` SMA hands stepped together (numpy, float64).
+    """``batch`` SMA hands stepped together (float64; the 1 kHz loop is ``_advance_kernel``).
 
     State: the wires (an ``SMAWireBank`` of shape (batch, n_actuators)), the angle and
     velocity of every dynamic joint (the pulled joints, then the middle knuckles dragged by

@@ -1,7 +1,8 @@
 """Shape-memory-alloy actuator wire: Joule heating, convection, latent heat and hysteretic
 phase kinetics (seed 002, section 2 and 5; Liang and Rogers 1990).
 
-Model (one lumped node per wire, many wires stepped together as numpy arrays)
+Model (one lumped node per wire; the step is a scalar kernel, ``wire_step``, compiled by numba
+and looped over every wire of a bank or a hand)
     Heat balance, with ξ the martensite fraction (1 = cold, stretched; 0 = hot, contracted):
 
         m c_p dT/dt = D V² / R(ξ) − h A_s (T − T_amb) + m Δh dξ/dt
