@@ -173,3 +173,16 @@ def test_closed_loop_both_ways_on_a_short_staircase() -> None:
     assert camera["pictures"] == round((0.2 + 9 * 0.5) * 50)  # one per 50 Hz tick
     assert 0.0 <= camera["missing_rate"] <= 1.0
     assert set(camera["missing_rate_by_actuator"]) == set(SMAHand().actuator_names)
+
+
+@pytest.mark.slow
+def test_camera_part_smoke_report(tmp_path: Path) -> None:
+    from neuromanip.executors import LocalExecutor
+    from neuromanip.studies import camera_part
+
+    report = camera_part.run(tmp_path, "smoke", LocalExecutor(workers=1))
+    quantities = [row.quantity for row in report.rows]
+    assert "green box: median joint-angle error (deg)" in quantities
+    assert sum("Fig. 11 via camera" in q for q in quantities) == 9
+    assert {f.png.name for f in report.figures} >= {"sequence.png", "fig11_closed_loop.png"}
+    assert report.results["camera_closed_loop_hands"] == 1

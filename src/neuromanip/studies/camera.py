@@ -115,6 +115,8 @@ class CameraStudyConfig:
     closed_loop: bool = knob(True, "run the Fig. 11 closed loop through the camera")
     loop_hands: int = knob(10, "hands per source in the closed loop: the seed's 10 trials")
     loop_train_trials: int = knob(10, "training staircases of the closed loop's controller")
+    loop_step_s: float = knob(4.0, "closed loop: time each desired angle is held (s)")
+    loop_rest_s: float = knob(8.0, "closed loop: rest before the staircase (s)")
 
     def __post_init__(self) -> None:
         owner = "CameraStudyConfig"
@@ -411,7 +413,11 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
     """The closed-loop part (reused from ``closed_loop.json`` when its options match) and
     its figure, as flat results."""
     loop_config = ClosedLoopConfig(
-        hands=config.loop_hands, train_trials=config.loop_train_trials, seed=config.seed
+        hands=config.loop_hands,
+        train_trials=config.loop_train_trials,
+        step_s=config.loop_step_s,
+        rest_s=config.loop_rest_s,
+        seed=config.seed,
     )
     path = out / "closed_loop.json"
     options = to_jsonable(loop_config)
