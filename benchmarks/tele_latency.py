@@ -13,10 +13,15 @@ reads every state message. Measured per client:
 * state messages received per second.
 
 Targets (issue 9): p99 round trip ≤ 20 ms with 10 clients; ≥ 100 state messages/s per
-client. By default two configurations are run: the server's default ``--publish-hz 200``
-and ``--publish-hz 100`` (half the rate: the publish period is the latency's floor).
+client. Each configuration is CONTROLLER:FEEDBACK:PUBLISH_HZ; by default, one after the
+other on the same machine: the server's default (the seed's PWM controller on true
+angles, 200 Hz), the PI baseline controller (the controller's cost side by side), and the
+PWM controller on camera angles (rendering and marker reading in the loop at 50 Hz).
+Every client's references change at every send, so the PWM controller starts a move as
+often as its ``min_interval_s`` allows: the worst case for its cost.
 
     python benchmarks/tele_latency.py [--clients 10] [--seconds 8] [--out FILE.json]
+        [--configs pwm:truth:200 pi:truth:200 pwm:camera:200]
 """
 
 from __future__ import annotations
@@ -43,13 +48,15 @@ from neuromanip.cli_tele import register
 app = typer.Typer()
 register(app)
 app(["tele", "serve", "--port", "0", "--camera-hz", "0", "--publish-hz", sys.argv[1],
-     "--duration-s", sys.argv[2]])
+     "--duration-s", sys.argv[2], "--controller", sys.argv[3], "--feedback", sys.argv[4]])
 """
 
 
-def start_server(publish_hz: float, seconds: float) -> tuple[subprocess.Popen[str], str, int]:
+def start_server(
+    publish_hz: float, seconds: float, controller: str, feedback: str
+) -> tuple[subprocess.Popen[str], str, int, str]:
     proc = subprocess.Popen(
-        [sys.executable, "-c", SERVE, str(publish_hz), str(seconds + 30)],
+        [sys.executable, "-c", SERVE, str(publish_hz), str(seconds + 30), controller, feedback],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -61,13 +68,13 @@ def start_server(publish_hz: float, seconds: float) -> tuple[subprocess.Popen[st
     if not found:
         proc.kill()
         raise SystemExit(f"server did not start: {line!r}")
-    return proc, found.group(1), int(found.group(2))
+    return proc, found.group(1), int(found.group(2)), line.strip()
 
 
 async def operator(host: str, port: int, k: int, seconds: float, send_hz: float) -> dict[str, Any]:
     client = await TeleClient.connect(host, port, name=f"bench-{k}")
     sent: dict[int, float] = {}
-    latency, rtt, state_times = [], [], []
+    latency, rtt, state_times, lag = [], [], [], []
     stop_at = time.perf_counter() + seconds
     rng = np.random.default_rng(k)
 
@@ -90,6 +97,7 @@ async def operator(host: str, port: int, k: int, seconds: float, send_hz: float)
             now = time.perf_counter()
             if msg["type"] == "state":
                 state_times.append(now)
+                lag.append(float(msg.get("realtime_lag_s", 0.0)))
                 ack = msg["ack_seq"]
                 for seq in [s for s in sent if s <= ack]:
                     latency.append(now - sent.pop(seq))
@@ -106,6 +114,9 @@ async def operator(host: str, port: int, k: int, seconds: float, send_hz: float)
         "latency_s": latency,
         "rtt_s": rtt,
         "states_per_s": (len(state_times) - 1) / span,
+        "lag_s": lag,
+        "controller": client.welcome.get("controller", "?"),
+        "feedback": client.welcome.get("feedback", "?"),
     }
 
 
@@ -125,8 +136,11 @@ def sleep_overshoot_ms(seconds: float = 2.0) -> dict[str, float]:
     }
 
 
-def run(publish_hz: float, clients: int, seconds: float, send_hz: float) -> dict[str, Any]:
-    proc, host, port = start_server(publish_hz, seconds)
+def run(config: str, clients: int, seconds: float, send_hz: float) -> dict[str, Any]:
+    controller, feedback, hz = config.split(":")
+    publish_hz = float(hz)
+    load_before = os.getloadavg()[0]
+    proc, host, port, banner = start_server(publish_hz, seconds, controller, feedback)
     try:
 
         async def main() -> list[dict[str, Any]]:
@@ -141,7 +155,15 @@ def run(publish_hz: float, clients: int, seconds: float, send_hz: float) -> dict
     lat = np.concatenate([c["latency_s"] for c in per_client]) * 1e3
     rtt = np.concatenate([c["rtt_s"] for c in per_client]) * 1e3
     rates = np.array([c["states_per_s"] for c in per_client])
+    lag = np.concatenate([c["lag_s"] for c in per_client]) * 1e3
     return {
+        "config": config,
+        "controller": per_client[0]["controller"],
+        "feedback": per_client[0]["feedback"],
+        "server": banner,
+        "load_average_before": load_before,
+        "load_average_after": os.getloadavg()[0],
+        "realtime_lag_ms_max": float(lag.max()),
         "publish_hz": publish_hz,
         "clients": clients,
         "seconds": seconds,
@@ -164,39 +186,48 @@ def main() -> None:
     p.add_argument("--seconds", type=float, default=8.0, help="measured time per run (s)")
     p.add_argument("--send-hz", type=float, default=50.0, help="references per second per client")
     p.add_argument(
-        "--publish-hz", type=float, nargs="+", default=[200.0, 100.0], help="server rates to run"
+        "--configs",
+        nargs="+",
+        default=["pwm:truth:200", "pi:truth:200", "pwm:camera:200"],
+        help="CONTROLLER:FEEDBACK:PUBLISH_HZ of each run",
     )
     p.add_argument("--out", type=Path, default=None, help="also write the numbers as JSON")
     args = p.parse_args()
     baseline = sleep_overshoot_ms()
-    rows = [run(hz, args.clients, args.seconds, args.send_hz) for hz in args.publish_hz]
+    rows = [run(c, args.clients, args.seconds, args.send_hz) for c in args.configs]
     print(
         f"machine noise: sleep(1 ms) wakes late by p50 {baseline['sleep_overshoot_ms_p50']:.2f}"
         f" ms, p99 {baseline['sleep_overshoot_ms_p99']:.2f} ms, max "
         f"{baseline['sleep_overshoot_ms_max']:.2f} ms; load average {os.getloadavg()[0]:.2f}"
     )
     print(
-        f"{'publish':>8} {'clients':>7} {'cmd->state p50':>15} {'p99':>7} {'max':>7} "
-        f"{'ping p50':>9} {'p99':>7} {'states/s/client min':>20}"
+        f"{'config':>16} {'load':>5} {'clients':>7} {'cmd->state p50':>15} {'p99':>7} "
+        f"{'max':>7} {'ping p50':>9} {'p99':>7} {'states/s/client min':>20} {'lag max':>8}"
     )
     for r in rows:
         print(
-            f"{r['publish_hz']:>6.0f}Hz {r['clients']:>7d} "
+            f"{r['config']:>16} {r['load_average_after']:>5.1f} {r['clients']:>7d} "
             f"{r['command_to_state_ms_p50']:>12.2f} ms "
             f"{r['command_to_state_ms_p99']:>7.2f} {r['command_to_state_ms_max']:>7.2f} "
             f"{r['ping_rtt_ms_p50']:>6.2f} ms {r['ping_rtt_ms_p99']:>7.2f} "
-            f"{r['states_per_s_per_client_min']:>20.1f}"
+            f"{r['states_per_s_per_client_min']:>20.1f} {r['realtime_lag_ms_max']:>5.0f} ms"
         )
-    ok_latency = all(
-        r["command_to_state_ms_p99"] <= 20.0 and r["ping_rtt_ms_p99"] <= 20.0 for r in rows
-    )
-    ok_rate = any(r["states_per_s_per_client_min"] >= 100.0 for r in rows)
-    print(f"target p99 <= 20 ms: {'met' if ok_latency else 'MISSED'}; "
-          f">= 100 states/s per client: {'met' if ok_rate else 'MISSED'}")  # fmt: skip
+    print("limits: cmd->state and ping p99 <= 20 ms; >= 100 states/s per client")
+    for r in rows:
+        ok_latency = r["command_to_state_ms_p99"] <= 20.0 and r["ping_rtt_ms_p99"] <= 20.0
+        ok_rate = r["states_per_s_per_client_min"] >= 100.0
+        print(f"{r['config']}: p99 <= 20 ms {'met' if ok_latency else 'MISSED'}; "
+              f">= 100 states/s per client {'met' if ok_rate else 'MISSED'}")  # fmt: skip
     if args.out is not None:
         args.out.write_text(
             json.dumps(
-                {"runs": rows, "baseline": baseline, "machine_cpus": os.cpu_count()}, indent=2
+                {
+                    "runs": rows,
+                    "baseline": baseline,
+                    "machine_cpus": os.cpu_count(),
+                    "limits": {"p99_ms": 20.0, "states_per_s_per_client": 100.0},
+                },
+                indent=2,
             )
             + "\n"
         )

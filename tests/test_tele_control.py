@@ -20,7 +20,7 @@ from neuromanip.tele.controller import (
     PWMAdapterConfig,
     PWMDutyController,
 )
-from neuromanip.tele.feedback import CameraFeedback, TruthFeedback, open_feedback
+from neuromanip.tele.feedback import CameraFeedback, TruthFeedback
 from neuromanip.tele.glove import demo_recording
 from neuromanip.tele.slave import PIDutyController, SlaveConfig, SlaveHand, make_controller
 
@@ -196,13 +196,6 @@ def test_truth_feedback_in_the_state() -> None:
     assert slave.describe()["feedback"] == "truth"
 
 
-def _camera_or_skip(hand: SMAHand) -> CameraFeedback:
-    feedback = open_feedback("camera", hand)
-    if not isinstance(feedback, CameraFeedback):
-        pytest.skip(feedback.status)
-    return feedback
-
-
 def _pose(hand: SMAHand, mcp_deg: float, pip_deg: float, dip_deg: float) -> None:
     """Put every long finger of ``hand`` at (mcp, pip, dip) (test setup of the state)."""
     n = hand.n_actuators
@@ -211,10 +204,16 @@ def _pose(hand: SMAHand, mcp_deg: float, pip_deg: float, dip_deg: float) -> None
     hand.angle_rad[0, n:] = math.radians(pip_deg)
 
 
-def test_camera_feedback_is_one_frame_late_and_holds_missing_markers() -> None:
-    hand = SMAHand()
-    fb = _camera_or_skip(hand)
+def test_camera_feedback_late_held_and_pinned() -> None:
+    """Through the camera (its own process; one test, one start-up): each picture is used
+    one control tick after it was taken, a missing marker's angle is held, and the
+    undriven joints stay in the camera scene's pose."""
+    slave = SlaveHand(SlaveConfig(controller="pi", feedback="camera", camera_wait=True))
     try:
+        fb = slave.feedback
+        if not isinstance(fb, CameraFeedback):
+            pytest.skip(fb.status)
+        hand = slave.hand
         is_mcp = np.array([JOINT_NAMES[j].endswith("mcp") for j in hand.pulled_joint_index])
         rest = fb.measure(hand)  # the picture taken at opening: the rest pose
         np.testing.assert_allclose(rest, 0.0, atol=2.5 * DEG)
@@ -232,23 +231,16 @@ def test_camera_feedback_is_one_frame_late_and_holds_missing_markers() -> None:
         assert fb.missing - before == 8  # every marker lost ...
         np.testing.assert_array_equal(blind, seen20)  # ... every angle held
         assert fb.frames == 4
-    finally:
-        fb.close()
-
-
-def test_camera_slave_pins_the_undriven_joints() -> None:
-    slave = SlaveHand(SlaveConfig(controller="pi", feedback="camera"))
-    try:
-        if not isinstance(slave.feedback, CameraFeedback):
-            pytest.skip(slave.feedback.status)
+        # the slave: references of undriven joints are kept and shown, not applied
+        _pose(hand, 0.0, 0.0, 0.0)
         abd = JOINT_NAMES.index("index.abd")
         scene = float(slave.measured_rad()[abd])
         slave.set_reference({abd: scene + 0.2, JOINT_NAMES.index("index.mcp"): 0.8})
-        assert slave.reference_rad[abd] == pytest.approx(scene + 0.2)  # kept and shown
+        assert slave.reference_rad[abd] == pytest.approx(scene + 0.2)
         slave.advance_steps(200)  # 10 camera frames at 50 Hz
-        assert slave.measured_rad()[abd] == scene  # not applied: the camera's scene pose
+        assert slave.measured_rad()[abd] == scene
         state = slave.snapshot()
-        assert state["feedback"] == "camera" and state["feedback_frames"] == 10
-        assert slave.describe()["feedback"] == "camera"
+        assert state["feedback"] == "camera" and state["feedback_frames"] == 14
+        assert slave.describe()["feedback"] == "camera" and state["feedback_late"] == 0
     finally:
         slave.close()

@@ -188,6 +188,7 @@ def session_metrics(
     results["feedback_frames"] = frames
     results["feedback_missing"] = missing
     results["feedback_missing_fraction"] = missing / (frames * n_act) if frames else 0.0
+    results["feedback_late"] = int(last.get("feedback_late", 0) or 0)
     for j, value in zip(driven, per_joint, strict=True):
         results[f"tracking_rmse_deg.{JOINT_NAMES[j]}"] = float(value)
     return results
@@ -319,16 +320,22 @@ def run_piece(out_dir: str, scale: str = "quick") -> dict[str, Any]:
     if scale not in SCALE_SESSIONS:
         allowed = ", ".join(SCALE_SESSIONS)
         raise UserError(f"scale {scale!r} is not allowed; choose one of {allowed}")
+    import torch
+
+    torch.set_num_threads(1)  # the PWM networks are tiny (ARCHITECTURE.md, "One thread")
     sessions, duration_s = SCALE_SESSIONS[scale]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     scenario = out / "scenario.csv"
-    if not scenario.exists():
-        write_glove_csv(scenario, demo_recording(duration_s, 50.0))
+    recording = demo_recording(duration_s, 50.0)
+    write_glove_csv(scenario, recording)  # deterministic: the same file every time
     merged: dict[str, Any] = {"scale": scale, "scenario_s": duration_s}
     for name, controller, feedback in sessions:
-        done = out / name / "results.json"
-        if done.exists():
+        done, used = out / name / "results.json", out / name / "config.json"
+        same = used.exists() and json.loads(used.read_text()).get("scenario_duration_s") == (
+            recording.duration_s
+        )
+        if done.exists() and same:
             results = json.loads(done.read_text())
         else:
             config = TeleStudyConfig(controller=controller, feedback=feedback)

@@ -7,12 +7,17 @@ the camera (seed 002, section 7: the camera closes the loop), ``--feedback truth
 ``CameraFeedback``
     ``vision.feedback.CameraAngles``: the hand rendered by the scene's camera, through the
     image model, segmented, the pulled joints' angles read from the red markers. It runs in
-    one worker thread, which owns the GL context (a context stays on the thread that made
-    it), on a copy of the pose, so the server's event loop never waits for a render:
+    a process of its own (a camera is a device of its own: its GL context, and its Python
+    work does not compete with the server's event loop for the interpreter), on a copy of
+    the pose sent over a pipe, so the server never waits for a render:
 
     * the picture taken at one control tick is used at the next one — one control period
       (20 ms at 50 Hz) of camera latency, like a camera read out while it exposes the next
-      frame; the first tick uses a picture taken when the feedback was opened;
+      frame; the first tick uses a picture taken when the feedback was opened. A picture
+      not ready by then (a busy machine) is waited for with ``wait=True`` (deterministic:
+      the tests), and otherwise skipped: the controller keeps the last measurement, the
+      next picture starts when the camera is free, and ``late`` counts the skipped ticks
+      (the server must keep real time);
     * a joint the picture does not show (occluded, ambiguous marker: NaN) keeps its last
       valid measurement; a joint never seen yet is taken at 0, the rest pose every session
       starts in. ``missing`` counts the joint readings so held, ``frames`` the pictures;
@@ -28,8 +33,9 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import multiprocessing
 import typing
-from concurrent.futures import Future, ThreadPoolExecutor
+from multiprocessing.connection import Connection
 from typing import Any, Literal
 
 import numpy as np
@@ -61,6 +67,7 @@ class TruthFeedback:
         self.status = status
         self.frames = 0
         self.missing = 0
+        self.late = 0
         self.last_rad: FloatArray | None = None
         self.pinned_pose_rad: FloatArray | None = None
 
@@ -96,53 +103,90 @@ class _PoseView:
         )
 
 
+def _camera_process(conn: Connection, seed: int) -> None:
+    """The camera's own process: open ``CameraAngles``, then answer every pose with the
+    pulled joints' measured angles (NaN where unseen) until told to stop (``None``)."""
+    try:
+        from neuromanip.vision.feedback import CameraAngles
+
+        camera = CameraAngles(seed=seed)
+    except BaseException as exc:  # reported to the slave, which falls back to the truth
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        return
+    conn.send(("ok", camera.estimator.passive_pose))
+    try:
+        while (fields := conn.recv()) is not None:
+            view = _PoseView(**fields)
+            conn.send(np.asarray(camera(typing.cast(SMAHand, view))[0], dtype=np.float64))
+    except (EOFError, OSError):  # the slave is gone
+        pass
+    finally:
+        camera.close()
+
+
 class CameraFeedback:
-    """The pulled joints' angles from the camera (module notes); ``UserError`` (or the GL
-    error) if the camera cannot be opened."""
+    """The pulled joints' angles from the camera (module notes), rendered and read in a
+    process of its own (its GL context, and no contention with the server's event loop
+    for the interpreter); ``RuntimeError`` if the camera cannot be opened."""
 
     mode: str = "camera"
 
-    def __init__(self, hand: SMAHand, *, seed: int = 0) -> None:
-        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tele-feedback")
+    def __init__(self, hand: SMAHand, *, seed: int = 0, wait: bool = False) -> None:
+        self.wait = wait
+        ctx = multiprocessing.get_context("spawn")  # no fork of a threaded, GL-using parent
+        self._conn, child = ctx.Pipe()
+        self._process = ctx.Process(
+            target=_camera_process, args=(child, seed), name="tele-camera", daemon=True
+        )
+        self._process.start()
+        child.close()
+        self._busy = False
         try:
-            self._angles: Any = self._pool.submit(self._open, seed).result(FRAME_TIMEOUT_S)
+            status, payload = self._receive()
+            if status != "ok":
+                raise RuntimeError(str(payload))
+            self.pinned_pose_rad: FloatArray | None = np.asarray(payload, dtype=np.float64)
+            hand.set_passive_pose(self.pinned_pose_rad)  # the scene's undriven joints
+            # the first picture (shader compilation, ~0.1 s) is taken now, not in the loop
+            self._request(hand)
+            self._first = self._receive()
         except BaseException:
-            self._pool.shutdown(wait=False)
+            self.close()
             raise
-        self.pinned_pose_rad: FloatArray | None = np.array(self._angles.estimator.passive_pose)
-        self._angles.prepare(hand)
         self.status = "camera"
         self.last_rad: FloatArray | None = None
         self._held = np.zeros(hand.n_actuators)
         self.frames = 0
         self.missing = 0
-        # the first picture (shader compilation, ~0.1 s) is taken now, not in the loop
-        self._pending: Future[FloatArray] | None = self._pool.submit(
-            self._capture, _PoseView.of(hand)
-        )
+        self.late = 0
+
+    def _request(self, hand: SMAHand) -> None:
+        self._conn.send(dataclasses.asdict(_PoseView.of(hand)))
+        self._busy = True
+
+    def _receive(self) -> Any:
+        if not self._conn.poll(FRAME_TIMEOUT_S):
+            raise RuntimeError(f"the camera process gave no answer in {FRAME_TIMEOUT_S:g} s")
         try:
-            self._pending.result(FRAME_TIMEOUT_S)
-        except BaseException:
-            self.close()
-            raise
-
-    @staticmethod
-    def _open(seed: int) -> Any:
-        from neuromanip.vision.feedback import CameraAngles
-
-        return CameraAngles(seed=seed)
-
-    def _capture(self, view: _PoseView) -> FloatArray:
-        out = self._angles(typing.cast(SMAHand, view))
-        return np.asarray(out[0], dtype=np.float64)
+            answer = self._conn.recv()
+        except (EOFError, OSError):
+            raise RuntimeError("the camera process stopped") from None
+        self._busy = False
+        return answer
 
     def measure(self, hand: SMAHand) -> FloatArray:
         """The angles of the picture taken at the previous call (the first call: at
         construction), missing joints held; then the picture of now is started."""
-        if self._pending is None:
-            self._pending = self._pool.submit(self._capture, _PoseView.of(hand))
-        raw = self._pending.result(FRAME_TIMEOUT_S)
-        self._pending = self._pool.submit(self._capture, _PoseView.of(hand))
+        if self._first is not None:
+            raw, self._first = self._first, None
+        elif self.wait or self._conn.poll(0):
+            raw = self._receive()
+        else:  # the picture is not ready: keep the last measurement
+            self.late += 1
+            self.last_rad = self._held.copy()
+            return self.last_rad
+        self._request(hand)
+        raw = np.asarray(raw, dtype=np.float64)
         seen = np.isfinite(raw)
         self.frames += 1
         self.missing += int((~seen).sum())
@@ -151,25 +195,27 @@ class CameraFeedback:
         return self.last_rad
 
     def close(self) -> None:
-        """Wait for the last picture and free the GL context on its thread."""
-        pending, self._pending = self._pending, None
-        if pending is not None:
-            with contextlib.suppress(Exception):  # a frame failing now changes nothing
-                pending.result(FRAME_TIMEOUT_S)
-        with contextlib.suppress(Exception):  # a GL context that may already be gone
-            self._pool.submit(self._angles.close).result(5.0)
-        self._pool.shutdown(wait=False)
+        """Stop the camera process (it frees its GL context)."""
+        with contextlib.suppress(Exception):
+            if self._busy:
+                self._receive()
+            self._conn.send(None)
+        self._process.join(5.0)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join(5.0)
+        self._conn.close()
 
 
 Feedback = TruthFeedback | CameraFeedback
 
 
-def open_feedback(kind: str, hand: SMAHand, *, seed: int = 0) -> Feedback:
+def open_feedback(kind: str, hand: SMAHand, *, seed: int = 0, wait: bool = False) -> Feedback:
     """The feedback ``kind`` asks for; the truth (saying why in ``status``) when the camera
-    cannot be opened."""
+    cannot be opened. ``wait``: wait for every picture (``CameraFeedback``)."""
     if check_feedback_kind(kind) == "truth":
         return TruthFeedback()
     try:
-        return CameraFeedback(hand, seed=seed)
-    except (UserError, ImportError, RuntimeError, OSError) as exc:
+        return CameraFeedback(hand, seed=seed, wait=wait)
+    except (UserError, RuntimeError, OSError) as exc:
         return TruthFeedback(status=f"truth (camera unavailable: {str(exc).splitlines()[0]})")

@@ -189,6 +189,11 @@ class SlaveConfig:
         "truth", "'truth' (the simulator's angles) or 'camera' (read from the markers)"
     )
     camera_seed: int = knob(0, "seed of the camera's sensor noise (feedback camera)")
+    camera_wait: bool = knob(
+        False,
+        "feedback camera: wait for every picture (deterministic; a busy machine then holds "
+        "up the server) instead of keeping the last measurement while it is not ready",
+    )
     max_catch_up_s: float = knob(
         0.02,
         "most simulated time one tick may run to catch up with the wall clock (s); after a "
@@ -226,7 +231,9 @@ class SlaveHand:
                 adapter=cfg.adapter,
             )
         )
-        self.feedback: Feedback = open_feedback(cfg.feedback, self.hand, seed=cfg.camera_seed)
+        self.feedback: Feedback = open_feedback(
+            cfg.feedback, self.hand, seed=cfg.camera_seed, wait=cfg.camera_wait
+        )
         self.limits_rad = cfg.hand.limits_rad()
         undriven = np.ones(20, dtype=bool)
         undriven[self.hand.pulled_joint_index] = False
@@ -322,6 +329,7 @@ class SlaveHand:
             ),
             "feedback_frames": self.feedback.frames,
             "feedback_missing": self.feedback.missing,
+            "feedback_late": self.feedback.late,
         }
 
     def describe(self) -> dict[str, Any]:
