@@ -26,7 +26,7 @@ from neuromanip.config import config_hash
 from neuromanip.errors import UserError
 from neuromanip.report import Figure, PartReport, Row, write_report
 from neuromanip.runs import atomic_write_json, to_jsonable
-from neuromanip.studies import grasp_part, reach_part
+from neuromanip.studies import grasp_part, prune_part, reach_part, sma_part
 
 PartRunner = Callable[[Path, str, Any], PartReport]
 Log = Callable[[str], None]
@@ -56,7 +56,12 @@ def _spec(module: ModuleType) -> PartSpec:
 
 
 # In the order of the report: seed 001 (reach...), seed 000 (grasp), seed 002 (sma...).
-PARTS: dict[str, PartSpec] = {"reach": _spec(reach_part), "grasp": _spec(grasp_part)}
+PARTS: dict[str, PartSpec] = {
+    "reach": _spec(reach_part),
+    "prune": _spec(prune_part),
+    "grasp": _spec(grasp_part),
+    "sma": _spec(sma_part),
+}
 SCALES = ("quick", "paper", "smoke")
 
 
