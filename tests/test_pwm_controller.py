@@ -450,7 +450,8 @@ def test_pwm_and_pid_share_the_actuator_setup() -> None:
 def test_edge_global_share_shifts_every_angle_alike(network: str) -> None:
     """With edge_global_share = g, a measured change c at one angle moves that wire's
     edges at every other angle by g·c first (an ambient change shifts them all)."""
-    ctrl = _controller(network=network, edge_global_share=0.5)
+    cfg = PWMConfig(network=network, edge_global_share=0.5)  # type: ignore[arg-type]
+    ctrl = PWMController(cfg, limits_rad=SMAHand().actuated_limits_rad, fit_prior=False)
     far = np.full((1, 8), 80 * DEG)
     before = ctrl.edges(far)
     ctrl._shift_edges(np.full(32, 0.01))
