@@ -86,3 +86,44 @@ def test_panels_show_a_live_server() -> None:
         finally:
             session.stop()
             viewer.close()
+
+
+def test_glove_over_tcp_drives_the_server_through_the_viewer_session() -> None:
+    """The master device: a glove streaming JSON lines over TCP (``serve_glove_lines`` plays
+    a recording), read by the viewer session and sent to the server as references."""
+    import asyncio
+    import threading
+
+    from neuromanip.tele.glove import demo_recording, serve_glove_lines
+    from neuromanip.tele.server import ServerConfig, ServerThread
+    from neuromanip.tele.slave import SlaveConfig
+    from neuromanip.tele.viewer import HandViewer, ViewerSession
+
+    recording = demo_recording(0.4, 50.0)
+    last = recording.sample(recording.t_s.shape[0] - 1).angles_rad
+    loop = asyncio.new_event_loop()
+    glove_thread = threading.Thread(target=loop.run_forever, daemon=True)
+    glove_thread.start()
+    with ServerThread(ServerConfig(port=0), slave_config=SlaveConfig(controller="pi")) as server:
+        viewer = HandViewer(port=0, plain_lighting=True)
+        session: ViewerSession | None = None
+        glove: asyncio.Server | None = None
+        try:
+            # the glove starts playing when the session connects to it
+            glove = asyncio.run_coroutine_threadsafe(serve_glove_lines(recording), loop).result(10)
+            host, port = glove.sockets[0].getsockname()[:2]
+            session = ViewerSession(viewer, *server.address, glove=f"tcp:{host}:{port}").start()
+
+            def arrived() -> bool:
+                ref = server.call(lambda: server.server.slave.reference_rad.copy())
+                return all(abs(ref[j] - v) < 1e-6 for j, v in last.items())
+
+            _wait_for(arrived, 15, "the glove's last sample as the server's reference")
+        finally:
+            if session is not None:
+                session.stop()
+            viewer.close()
+            if glove is not None:
+                loop.call_soon_threadsafe(glove.close)
+            loop.call_soon_threadsafe(loop.stop)
+            glove_thread.join(5)

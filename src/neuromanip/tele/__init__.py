@@ -1,5 +1,6 @@
 """Telemanipulation (seed 002, sections 1 and 8): the wire protocol, the slave server
-(SMA hand + controller + camera), clients, the glove input and the browser viewer.
+(SMA hand + the seed's PWM controller + camera feedback), clients, the glove input and the
+browser viewer.
 
 ``tele.viewer`` (``HandViewer``, ``ViewerSession``) needs the ``viewer`` extra (viser); it
 is imported on its own so that the server runs without it. See docs/telemanipulation.md.
@@ -7,6 +8,10 @@ is imported on its own so that the server runs without it. See docs/telemanipula
 
 from neuromanip.tele.client import TeleClient as TeleClient
 from neuromanip.tele.client import parse_address as parse_address
+from neuromanip.tele.controller import PWMAdapterConfig as PWMAdapterConfig
+from neuromanip.tele.controller import PWMDutyController as PWMDutyController
+from neuromanip.tele.feedback import CameraFeedback as CameraFeedback
+from neuromanip.tele.feedback import TruthFeedback as TruthFeedback
 from neuromanip.tele.glove import GloveRecording as GloveRecording
 from neuromanip.tele.glove import read_glove_csv as read_glove_csv
 from neuromanip.tele.protocol import SCHEMA_VERSION as SCHEMA_VERSION

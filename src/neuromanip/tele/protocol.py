@@ -33,13 +33,16 @@ Server → client
     welcome    ``{"client_id": int, "server": "neuromanip-tele", "joint_names": [20],
                "actuators": [n], "pulled_joints": [n], "limits_rad": [[lo, hi] × 20],
                "publish_hz": float, "state_hz": float (this client's), "control_hz": float,
-               "controller": str, "camera": bool, "camera_status": str,
+               "controller": str, "feedback": str, "camera": bool, "camera_status": str,
                "max_message_bytes": int, "max_messages_per_s": float}``.
     state      ``{"ack_seq": int (−1 before the first reference of this client), "seq": int,
-               "t_s": float (simulated time), "reference_rad": [20], "measured_rad": [20],
-               "duty": [n], "temperature_c": [n], "ambient_c": float, "operators": int,
-               "clients": int, "realtime_lag_s": float}``, at ``publish_hz`` to every client
-               subscribed to ``state`` (the default).
+               "t_s": float (simulated time), "reference_rad": [20], "measured_rad": [20]
+               (the hand's true pose), "duty": [n], "temperature_c": [n], "ambient_c": float,
+               "feedback": "truth" | "camera", "feedback_rad": [n] | null (the angles the
+               controller last used), "feedback_frames": int, "feedback_missing": int,
+               "feedback_late": int, "operators": int, "clients": int,
+               "realtime_lag_s": float}``, at ``publish_hz`` to every client subscribed to
+               ``state`` (the default).
     image      ``{"t_s": float, "format": "png", "width": int, "height": int, "data_b64": str,
                "estimated_rad": {joint: float | null}}``: the camera picture and the joint
                angles estimated from its markers, at ``camera_hz``, to ``image`` subscribers.
