@@ -14,8 +14,10 @@ Protocol (values the seed fixes are marked *seed*):
 
 * Fig. 11 trial: from rest (wires off for ``rest_s``), the reference steps through 10, 20, …,
   90 deg (*seed*), each held ``step_s``; the measured angle of a step is the angle at its
-  end. ``fig11_hands`` = 10 hands run the trial side by side: the seed's 10 trials (*seed*),
-  each hand with 8 driven joints, so every (min, max) is over 10 × 8 = 80 measurements.
+  end. ``fig11_trials`` = 10 such trials one after another (*seed*: "the measurement is
+  carried out in 10 times"), each from rest, the networks learning on, on ``fig11_hands``
+  hand(s) with 8 driven joints each: every (min, max) is over 10 × 8 measurements per hand.
+  (Ten identical simulated hands side by side would give ten identical trials.)
 * Training: ``train_trials`` staircases at 20 C on ``train_hands`` hands, from the
   controller's physical prior. The networks keep learning in every later phase (the seed
   retunes continuously), except the SVD phase, which freezes the reduced networks.
@@ -94,7 +96,10 @@ class SMAStudyConfig:
     rest_s: float = knob(8.0, "rest (wires off) before each staircase (s)")
     train_hands: int = knob(2, "hands trained side by side, sharing the networks")
     train_trials: int = knob(10, "staircases at 20 C to train from the prior")
-    fig11_hands: int = knob(10, "hands measured side by side: the seed's 10 trials")
+    fig11_trials: int = knob(
+        10, "Fig. 11 trials per ambient, one after another, learning on (seed: 10)"
+    )
+    fig11_hands: int = knob(1, "hands measured side by side in each Fig. 11 trial")
     fig11_ambients_c: tuple[float, ...] = knob(
         (15.0, 25.0, 35.0), "ambient temperatures of the Fig. 11 table (C), in this order"
     )
@@ -124,7 +129,7 @@ class SMAStudyConfig:
                 raise UserError(f"{owner}: {name}={value!r} must be a list of numbers")
         check_range(owner, "step_s", self.step_s, 0.1, 600.0)
         check_range(owner, "rest_s", self.rest_s, 0.0, 600.0)
-        for name in ("train_hands", "fig11_hands"):
+        for name in ("train_hands", "fig11_hands", "fig11_trials"):
             check_range(owner, name, getattr(self, name), 1, 1000)
         for name in ("train_trials", "retune_max_trials", "drift_trials", "step_max_trials"):
             check_range(owner, name, getattr(self, name), 0, 10_000)
@@ -391,10 +396,10 @@ class SMAStudy:
                 "moves_per_joint": 9 * len(tuned),
             }
             wide = self._with_batch(controller, cfg.fig11_hands)
-            hand10 = self._new_hand(cfg.fig11_hands, amb)
-            measured, _, _ = self._staircases(wide, hand10, 1, amb)
-            err = _errors(measured[0])  # (9, hands, joints)
-            angles = err + np.array(DESIRED_DEG, dtype=np.float64)[:, None, None]
+            hands = self._new_hand(cfg.fig11_hands, amb)
+            measured, _, _ = self._staircases(wide, hands, cfg.fig11_trials, amb)
+            err = np.stack([_errors(t) for t in measured], axis=1)  # (9, trials, hands, joints)
+            angles = err + np.array(DESIRED_DEG, dtype=np.float64)[:, None, None, None]
             for k, desired in enumerate(DESIRED_DEG):
                 rows.append(
                     {
@@ -403,8 +408,9 @@ class SMAStudy:
                         "min_deg": float(angles[k].min()),
                         "max_deg": float(angles[k].max()),
                         "max_abs_error_deg": float(np.abs(err[k]).max()),
-                        "trials": cfg.fig11_hands,
-                        "joints": int(err.shape[2]),
+                        "trials": cfg.fig11_trials,
+                        "hands": cfg.fig11_hands,
+                        "joints": int(err.shape[3]),
                     }
                 )
         self._save_controller("fig11", controller)
@@ -600,7 +606,7 @@ class SMAStudy:
         results: dict[str, Any] = {
             "fig11_table": table,
             "paper_fig11_table": paper,
-            "fig11_trials": cfg.fig11_hands,
+            "fig11_trials": cfg.fig11_trials,
             "paper_fig11_trials": PAPER_TRIALS,
             "max_abs_error_deg": ours_err,
             "paper_max_abs_error_deg": float(paper_err),
