@@ -81,9 +81,9 @@ def main() -> None:
         estimator = JointAngleEstimator(camera.camera, geometry=camera.world.geometry)
         old = _v0_estimator(camera)
         images = [camera.capture(p, TUNED_SETTINGS) for p in poses]
-        same = all(
-            np.allclose(estimator.estimate(im).angles_rad, old.estimate(im).angles_rad,
-                        atol=1e-9, equal_nan=True)
+        differ = sum(
+            not np.allclose(estimator.estimate(im).angles_rad, old.estimate(im).angles_rad,
+                            atol=1e-9, equal_nan=True)
             for im in images
         )  # fmt: skip
         stages: dict[str, Callable[[int], object]] = {
@@ -117,7 +117,9 @@ def main() -> None:
         "meets_cpu": {k: rates[f"{k}_cpu"] >= v for k, v in LIMITS.items()},
         "meets_wall": {k: rates[k] >= v for k, v in LIMITS.items()},
         "speedup_vs_v0_cpu": rates["segment_fps_cpu"] / rates["segment_fps_v0_cpu"],
-        "v0_same_angles": bool(same),
+        # pictures whose angles differ from the first estimator's (it let a lone PIP
+        # candidate take another finger's blob; otherwise the same to 2e-15 rad)
+        "frames_differing_from_v0": int(differ),
         "frames": n,
         "rounds": args.rounds,
         "gl_renderer": renderer.decode() if isinstance(renderer, bytes) else str(renderer),
@@ -134,7 +136,7 @@ def main() -> None:
         print(f"{key:22s} {rates[key + '_cpu']:9.0f} /s {rates[key]:9.0f} /s   {note}")
     print(
         f"speed-up of segmentation + angles vs the first estimator: "
-        f"{result['speedup_vs_v0_cpu']:.2f}x (same angles: {same}); load "
+        f"{result['speedup_vs_v0_cpu']:.2f}x (angles differ in {differ} of {n} pictures); load "
         f"{load_before[0]:.1f} -> {result['load_average_after'][0]:.1f}; GL renderer: "
         f"{result['gl_renderer']}; results: {args.out}"
     )

@@ -15,9 +15,16 @@ from neuromanip.cli_camera import register
 from neuromanip.control.pwm import DEG, PWMController, Segment, run_control
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import SMAHand
-from neuromanip.studies.camera import CameraStudyConfig, random_poses, run_camera_study
+from neuromanip.studies.camera import (
+    CONDITIONS,
+    CameraStudyConfig,
+    condition_setup,
+    evaluate,
+    random_poses,
+    run_camera_study,
+)
 from neuromanip.studies.camera_loop import ClosedLoopConfig, run_closed_loop
-from neuromanip.vision.angles import ESTIMATED_INDEX
+from neuromanip.vision.angles import ESTIMATED_INDEX, JointAngleEstimator
 from neuromanip.vision.camera import HandCamera, RenderingUnavailable
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure, simulator_angles
 
@@ -186,3 +193,19 @@ def test_camera_part_smoke_report(tmp_path: Path) -> None:
     assert sum("Fig. 11 via camera" in q for q in quantities) == 9
     assert {f.png.name for f in report.figures} >= {"sequence.png", "fig11_closed_loop.png"}
     assert report.results["camera_closed_loop_hands"] == 1
+
+
+@pytest.mark.slow
+def test_red_objects_give_missing_never_wrong_angles() -> None:
+    # the study's first 260 poses with red objects (seed 0), the 259th of which once gave
+    # a 24 deg wrong PIP angle (a lone PIP candidate took another finger's blob)
+    config = CameraStudyConfig(poses=500)
+    poses = random_poses(500, np.random.default_rng(config.seed))[:260]
+    scene, settings = condition_setup("red_objects", config)
+    with HandCamera(scene) as camera:
+        estimator = JointAngleEstimator(camera.camera, geometry=camera.world.geometry)
+        rng = np.random.default_rng([config.seed, CONDITIONS.index("red_objects")])
+        errors, _ = evaluate(camera, estimator, settings, poses, rng)
+    measured = errors[~np.isnan(errors)]
+    assert measured.size > 20
+    assert measured.max() <= 3.0

@@ -49,6 +49,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -257,6 +258,32 @@ class JointAngleEstimator:
                 self._o_cam.tolist(), self._e1_cam.tolist(), self._e2_cam.tolist(), strict=True
             )
         ]
+        # per finger and stage of the matching (``_candidates``): the link length, the
+        # squared distances it may span, the flexion range with the confusion margin and
+        # with the plain margin, the residual limits and the plane-to-image rows
+        self._stage: list[list[tuple[Any, ...]]] = []
+        for f in range(4):
+            radial = self._radial_loose_list[f]
+            stages = []
+            for j in range(3):
+                length = self._links_list[f][j]
+                wide = self._margin + self._confusion_rad_list[f][j]
+                lo, hi = self._lo[f][j], self._hi[f][j]
+                stages.append(
+                    (
+                        length,
+                        (length + radial) ** 2,
+                        (length - radial) ** 2 if length > radial else -1.0,
+                        lo - wide,
+                        hi + wide,
+                        lo - self._margin,
+                        hi + self._margin,
+                        cfg.residual_px,
+                        cfg.residual_px + self._confusion_px_list[f],
+                        self._to_image_rows[f],
+                    )
+                )
+            self._stage.append(stages)
         self._tilt_list: list[float] = self._tilt.tolist()
         self._tilt_step = float(self._tilt[1] - self._tilt[0])
         self._bias_list: list[float] = self._bias.tolist()
@@ -318,14 +345,16 @@ class JointAngleEstimator:
             if not reasons[f][0] and reasons[f][1]:
                 reasons[f][0] = reasons[f][1]  # the PIP marker needs the DIP's confirmation
             out.extend(reasons[f])
-        angles = np.full(12, np.nan)
-        markers = np.full((4, 3, 2), np.nan)
-        for f in range(4):
-            for j in range(3):
-                if out[3 * f + j] == "":
-                    angles[3 * f + j] = theta[f][j]
-                    markers[f, j] = points[f][j + 1][:2]  # the measured ones are a prefix
-        return AngleEstimate(angles_rad=angles, markers_px=markers, reasons=tuple(out))
+        nan = math.nan
+        angles = [theta[k // 3][k % 3] if not out[k] else nan for k in range(12)]
+        markers = [  # the measured ones are a prefix of each finger's markers
+            points[k // 3][k % 3 + 1][:2] if not out[k] else (nan, nan) for k in range(12)
+        ]
+        return AngleEstimate(
+            angles_rad=np.array(angles),
+            markers_px=np.array(markers).reshape(4, 3, 2),
+            reasons=tuple(out),
+        )
 
     def pose_from_angles(self, angles_rad: ArrayLike) -> FloatArray:
         """The 20-DOF pose (rad) of twelve flexion angles (NaN → 0) and the passive pose."""
@@ -462,16 +491,8 @@ class JointAngleEstimator:
         point and the chain's heading: (blob index, flexion angle) pairs; and whether a
         misshapen blob lies close enough to be this marker displaced (then the stage is
         uncertain)."""
-        length = self._links_list[f][j]
-        lo, hi = self._lo[f][j], self._hi[f][j]
-        margin = self._margin
-        wide = margin + self._confusion_rad_list[f][j]
-        radial = self._radial_loose_list[f]
-        far2 = (length + radial) ** 2
-        near2 = (length - radial) ** 2 if length > radial else -1.0
-        strict_px = self.config.residual_px
-        loose_px = strict_px + self._confusion_px_list[f]
-        (a, b, c), (d, e, g), (p, q, r) = self._to_image_rows[f]
+        length, far2, near2, wide_lo, wide_hi, lo, hi, strict_px, loose_px, rows = self._stage[f][j]
+        (a, b, c), (d, e, g), (p, q, r) = rows
         px, py = point
         found: list[tuple[int, float]] = []
         uncertain = False
@@ -482,14 +503,14 @@ class JointAngleEstimator:
                 continue
             direction = math.atan2(dy, dx)
             theta = (direction - heading + math.pi) % (2 * math.pi) - math.pi
-            if theta < lo - wide or theta > hi + wide:
+            if theta < wide_lo or theta > wide_hi:
                 continue
             # the exact test, in the image: the marker placed on the link vs the centroid
             scale = length / math.sqrt(dist2)
             mx, my = px + scale * dx, py + scale * dy
             w = p * mx + q * my + r
             res = math.hypot((a * mx + b * my + c) / w - cx, (d * mx + e * my + g) / w - cy)
-            if res <= strict_px and lo - margin <= theta <= hi + margin:
+            if res <= strict_px and lo <= theta <= hi:
                 found.append((k, theta))
             elif res <= loose_px and not uncertain:
                 uncertain = self._odd(frame, k, w)  # w is the plane point's depth
