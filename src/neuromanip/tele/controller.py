@@ -145,6 +145,14 @@ class PWMDutyController:
         self._steady_s = np.zeros(n)
         self._since_move_s = np.full(n, np.inf)
 
+    def warm_up(self) -> None:
+        """Evaluate both networks once (torch's first call is slow), changing nothing."""
+        import torch
+
+        with torch.no_grad():
+            self.pwm.timing_network(torch.zeros(1, 3, dtype=torch.float64))
+            self.pwm.edge_network(torch.zeros(1, 2, dtype=torch.float64))
+
     @property
     def moves(self) -> int:
         """Moves the PWM controller has started."""

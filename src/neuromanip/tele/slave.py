@@ -231,6 +231,7 @@ class SlaveHand:
                 adapter=cfg.adapter,
             )
         )
+        self._warm_up()
         self.feedback: Feedback = open_feedback(
             cfg.feedback, self.hand, seed=cfg.camera_seed, wait=cfg.camera_wait
         )
@@ -250,6 +251,16 @@ class SlaveHand:
         self.ambient_c = cfg.ambient_c
         self.steps = 0
 
+    def _warm_up(self) -> None:
+        """Run the first step of a scratch hand and the controller's networks once, so that
+        loading the compiled wire kernels (numba's disk cache, or compiling them after the
+        source changed) and torch's first call happen here, not in the server's loop."""
+        scratch = SMAHand(self.config.hand, batch=1, ambient_c=self.config.ambient_c)
+        scratch.step(np.zeros((1, scratch.n_actuators)), self.config.ambient_c)
+        warm = getattr(self.controller, "warm_up", None)
+        if callable(warm):
+            warm()
+
     @property
     def time_s(self) -> float:
         """Simulated time (s)."""
@@ -262,8 +273,12 @@ class SlaveHand:
             return
         idx = np.fromiter(angles_rad.keys(), dtype=np.int64, count=len(angles_rad))
         val = np.fromiter(angles_rad.values(), dtype=np.float64, count=len(angles_rad))
-        self.reference_rad[idx] = np.clip(val, self.limits_rad[idx, 0], self.limits_rad[idx, 1])
-        self._apply_passive()
+        val = np.clip(val, self.limits_rad[idx, 0], self.limits_rad[idx, 1])
+        # the passive pose is re-set only when an undriven joint's reference changed
+        passive_changed = bool(np.any(self._undriven[idx] & (self.reference_rad[idx] != val)))
+        self.reference_rad[idx] = val
+        if passive_changed:
+            self._apply_passive()
 
     def _apply_passive(self) -> None:
         """The undriven joints take their reference, or the camera scene's pose while the
