@@ -15,6 +15,16 @@ Headline numbers (``results.json``)
                         shows it was applied (ms; wall clock, loopback).
     update_hz           state messages received per second of session.
 
+    Also: the controller's name and the feedback used (``--controller``, ``--feedback``;
+    a camera without GL falls back to the truth and says so), the camera's
+    ``feedback_frames`` / ``feedback_missing`` / ``feedback_missing_fraction`` (readings
+    held over readings) / ``feedback_late`` (ticks without a ready picture),
+    ``realtime_lag_ms_max`` and ``sim_to_wall_ratio`` (simulated over wall time between
+    the first and last state; below 1 when the server dropped simulated time).
+
+``run_piece`` is the part piece for ``neuromanip reproduce`` (the demo session, once per
+configuration of the scale, merged flat results).
+
 Run folder::
 
     config.json  metrics.jsonl (one line per state received)  results.json

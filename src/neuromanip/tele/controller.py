@@ -62,8 +62,8 @@ class PWMAdapterConfig:
         0.1,
         "shortest time between two moves of one joint (s); a change in between waits "
         "(0: every control tick may start one). 0.1: a move costs three generalised-network "
-        "evaluations (~1.5 ms idle, several on a busy machine), at every 50 Hz tick enough "
-        "to put the server behind real time under load; demo-wave RMSE 6.6 deg at 0, 6.7 at "
+        "evaluations (~1.5 ms idle, up to 14 ms on a busy machine), at every 50 Hz tick up "
+        "to 70 % of a core of the server's event loop; demo-wave RMSE 6.6 deg at 0, 6.7 at "
         "0.04, 7.7 at 0.06, 8.5 at 0.1 and 0.2 (docs/telemanipulation.md)",
     )
 
