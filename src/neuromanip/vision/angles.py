@@ -234,10 +234,7 @@ class JointAngleEstimator:
         self._static_px, static_z = cam.project(static)
         self._static_z = static_z
         self._static_r = self._focal * geo.marker_radius_m / static_z
-        self._static_discs = [
-            (float(u), float(v), float(r) ** 2)
-            for (u, v), r in zip(self._static_px, self._static_r, strict=True)
-        ]
+        self._static_r2 = self._static_r**2
         thumb_px, thumb_z = cam.project(rest[0])
         self._thumb_a, self._thumb_b = thumb_px[:3], thumb_px[1:]
         self._thumb_za, self._thumb_zb = thumb_z[:3], thumb_z[1:]
@@ -398,10 +395,12 @@ class JointAngleEstimator:
         """The blobs of each finger's PIP, DIP and tip markers (a chain, proximal first,
         possibly empty) and why the rest are missing."""
         centroids = blobs.centroids.tolist()
+        gap = blobs.centroids[:, None, :] - self._static_px[None]
+        static = ((gap * gap).sum(-1) < self._static_r2).any(axis=1).tolist()
         usable: list[list[tuple[int, float, float, float, float]]] = [[], [], [], []]
         plane: list[dict[int, tuple[float, float]]] = [{}, {}, {}, {}]
         for k, (cx, cy) in enumerate(centroids):
-            if any((cx - u) ** 2 + (cy - v) ** 2 < r2 for u, v, r2 in self._static_discs):
+            if static[k]:
                 continue  # a static marker's blob is its own
             for f, ((a, b, c), (d, e, g), (p, q, r)) in enumerate(self._to_plane_rows):
                 w = p * cx + q * cy + r
