@@ -18,6 +18,7 @@ from neuromanip.runs import load_checkpoint, read_jsonl
 from neuromanip.studies.grasp import (
     GraspStudy,
     GraspStudyConfig,
+    best_pattern_accuracy,
     binary_windows,
     majority_patterns,
     trial_inputs,
@@ -99,8 +100,27 @@ def test_run_folder_and_required_keys(run: Path) -> None:
         "thompson_iterations_to_975_no_slip",
         "rpn_boltzmann_optimal_rate_after_15",
         "new_class_multilayer_no_slip_after_15",
+        "grasp_optimum_definition",
+        "paper_reward_identifies",
+        "rpn_epochs_sweep",
+        "mean_reward_per_class_action",
+        "classes_where_reward_ranks_optimal_first",
+        "slip_test_best_possible_accuracy",
+        "slip_train_sse_on_trials",
     ):
         assert key in results, key
+    # The paper's network can do no better than the majority label of each input pattern.
+    assert results["slip_train_accuracy"] <= results["slip_train_best_possible_accuracy"] + 1e-12
+    # The strict optimum's mean reward is never above the best action's.
+    assert all(
+        a <= b + 1e-9
+        for a, b in zip(
+            results["least_force_holding_mean_reward_per_class"],
+            results["best_mean_reward_per_class"],
+            strict=True,
+        )
+    )
+    assert set(results["rpn_epochs_sweep"]) == {"epochs1", "epochs10"}
     table = (run / "ours_vs_paper.md").read_text()
     assert "| slip network mean output with slip | 0.9863 |" in table
     stages = [r.get("stage") for r in read_jsonl(run / "metrics.jsonl")]
@@ -160,6 +180,14 @@ def test_majority_patterns_label_each_distinct_input_by_its_windows() -> None:
     assert patterns.tolist() == [[0, 0], [0, 1], [1, 1]]
     assert labels.tolist() == [1.0, 1.0, 0.0]  # the tie (0, 1) goes to slip
     assert counts.tolist() == [1, 2, 3]
+
+
+def test_best_pattern_accuracy_is_the_majority_vote_bound() -> None:
+    # (1, 1): 2 no-slip + 1 slip → 2 right; (0, 1): 1 + 1 → 1 right; (0, 0): 1 slip → 1.
+    x = np.array([[1, 1], [1, 1], [1, 1], [0, 1], [0, 1], [0, 0]], dtype=float)
+    y = np.array([0, 0, 1, 1, 0, 1], dtype=float)
+    assert best_pattern_accuracy(x, y) == pytest.approx(4 / 6)
+    assert best_pattern_accuracy(x[:3], np.zeros(3)) == 1.0
 
 
 def test_slip_inputs_from_readings() -> None:

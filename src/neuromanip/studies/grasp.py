@@ -150,7 +150,9 @@ SLIP_FINGERS = 3
 FIG7_CLASS = 2
 """Figure 7 shows H(x) = 3, the third class (index 2) in our soft-to-hard order."""
 FIG7_SETTINGS: tuple[tuple[float, float], ...] = ((0.1, 5.0), (5.0, 0.1), (5.0, 5.0))
-"""(β, η) of Figure 7's panels: left β = 0.1, η = 5; middle β = 5, η = 0.1; right both 5."""
+"""(β, η) of Figure 7's panels: left β = 0.1, η = 5; middle β = 5, η = 0.1; right both 5
+(the seed's caption is cut off after "right:"; "both β and η too large" is what its text
+describes for the third case)."""
 REPLAY_DRAWS = 16
 """Noise draws per recorded trial and curl replayed by the learning loops."""
 OPTIMUM_DEFINITION = (
