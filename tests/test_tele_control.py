@@ -244,3 +244,24 @@ def test_camera_feedback_late_held_and_pinned() -> None:
         assert slave.describe()["feedback"] == "camera" and state["feedback_late"] == 0
     finally:
         slave.close()
+
+
+def test_camera_feedback_falls_back_to_the_truth_without_gl(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """No usable GL in the camera's process (an unknown MUJOCO_GL backend there): the slave
+    runs on the true angles and says why."""
+    monkeypatch.setenv("MUJOCO_GL", "no-such-backend")  # read by the spawned process only
+    slave = SlaveHand(SlaveConfig(controller="pi", feedback="camera"))
+    try:
+        assert isinstance(slave.feedback, TruthFeedback)
+        status = slave.describe()["feedback"]
+        # the child dies importing mujoco, before it can answer: its traceback is on stderr
+        assert status == (
+            "truth (camera unavailable: the camera process stopped (exit code 1; its error "
+            "is on stderr))"
+        )
+        assert slave.snapshot()["feedback"] == "truth"
+        assert slave.feedback.pinned_pose_rad is None  # nothing pinned: no camera scene
+    finally:
+        slave.close()

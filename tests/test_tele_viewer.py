@@ -53,10 +53,10 @@ def test_grasp_hand_shapes_follow_the_curl() -> None:
 def test_panels_show_a_live_server() -> None:
     from neuromanip.tele.server import ServerConfig, ServerThread
     from neuromanip.tele.slave import SlaveConfig
-    from neuromanip.tele.viewer import HandViewer, ViewerSession
+    from neuromanip.tele.viewer import ARM_OFFSET_M, HandViewer, ViewerSession
 
     with ServerThread(ServerConfig(port=0), slave_config=SlaveConfig(controller="pi")) as server:
-        viewer = HandViewer(port=0, plain_lighting=True, show_grasp=True)
+        viewer = HandViewer(port=0, plain_lighting=True, show_grasp=True, show_arm=True)
         session = ViewerSession(viewer, *server.address).start()
         try:
             _wait_for(lambda: "states/s" in viewer.status.content, 10, "the connection status")
@@ -78,6 +78,16 @@ def test_panels_show_a_live_server() -> None:
             viewer.set_image(rgb, {"index.mcp": math.radians(30.0), "index.pip": None})
             assert viewer.estimated.content == "estimated: index.mcp: 30°, index.pip: –"
             np.testing.assert_array_equal(viewer.image.image, rgb)
+            # the reaching arm (seed 001) beside the hand: straight up at zero angles, a
+            # quarter scale; link k starts at the k-th joint of the planar kinematics
+            n = viewer.arm_config.n_joints
+            viewer.show_arm(np.zeros(n))
+            straight = np.array(viewer.arm_links.batched_positions)  # a copy
+            np.testing.assert_allclose(straight[:, 0], ARM_OFFSET_M[0], atol=1e-6)
+            assert np.all(np.diff(straight[:, 2]) > 0)
+            viewer.show_arm(np.full(n, 0.4))
+            bent = np.array(viewer.arm_links.batched_positions)
+            assert np.abs(bent - straight).max() > 0.01 and bent[0] == pytest.approx(straight[0])
             ends = viewer.grasp_drawn_ends.copy()
             viewer.show_grasp(math.radians(60.0))
             assert np.abs(viewer.grasp_drawn_ends - ends).max() > 0.01

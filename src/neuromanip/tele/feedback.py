@@ -170,7 +170,11 @@ class CameraFeedback:
         try:
             answer = self._conn.recv()
         except (EOFError, OSError):
-            raise RuntimeError("the camera process stopped") from None
+            self._process.join(1.0)
+            raise RuntimeError(
+                f"the camera process stopped (exit code {self._process.exitcode}; its error "
+                "is on stderr)"
+            ) from None
         self._busy = False
         return answer
 
