@@ -291,9 +291,7 @@ def arm_networks(
     arm = config.arm_config(n_joints)
     dqn = config.dqn_config(n_joints)
     folder = prune_folder(out, n_joints)
-    if trained is not None:
-        folder.mkdir(parents=True, exist_ok=True)
-        adopt_training(Path(trained), folder / "train", arm, dqn)
+    # The study claims its folder first (study.json); then the training can be adopted.
     study = PruneStudy(
         arm,
         dqn,
@@ -302,6 +300,8 @@ def arm_networks(
         resume=True,
         log=log,
     )
+    if trained is not None:
+        adopt_training(Path(trained), folder / "train", arm, dqn)
     results = study.run(figures=False)
     ids = [int(m) for m in results["networks_pruned"]]
     last = config.prune_steps - 1

@@ -26,7 +26,15 @@ from neuromanip.config import config_hash
 from neuromanip.errors import UserError
 from neuromanip.report import Figure, PartReport, Row, write_report
 from neuromanip.runs import atomic_write_json, to_jsonable
-from neuromanip.studies import grasp_part, prune_part, reach_part, sma_part
+from neuromanip.studies import (
+    camera_part,
+    grasp_part,
+    project_part,
+    prune_part,
+    reach_part,
+    sma_part,
+    tele_part,
+)
 
 PartRunner = Callable[[Path, str, Any], PartReport]
 Log = Callable[[str], None]
@@ -59,8 +67,11 @@ def _spec(module: ModuleType) -> PartSpec:
 PARTS: dict[str, PartSpec] = {
     "reach": _spec(reach_part),
     "prune": _spec(prune_part),
+    "project": _spec(project_part),
     "grasp": _spec(grasp_part),
     "sma": _spec(sma_part),
+    "camera": _spec(camera_part),
+    "tele": _spec(tele_part),
 }
 SCALES = ("quick", "paper", "smoke")
 

@@ -8,21 +8,15 @@ from pathlib import Path
 from typing import Any
 
 from neuromanip.report import PartReport, Row
+from neuromanip.runs import to_jsonable
 from neuromanip.studies.part_kit import Claim, StudyPart, number
 
 SEED_FILE = "002_adf472c7f836cf6d.txt"
 # Single-core seconds on this project's 2-core reference machine.
-ESTIMATES_S = {"quick": 120.0, "paper": 3600.0, "smoke": 20.0}
-# The study's configuration per scale (SMAStudyConfig fields; the paper scale is full()).
+ESTIMATES_S = {"quick": 40.0, "paper": 300.0, "smoke": 15.0}
+# The study's configuration per scale (SMAStudyConfig fields; quick is
+# SMAStudyConfig.smoke(), every phase in about a minute; paper is full()).
 SCALES: dict[str, dict[str, Any]] = {
-    "quick": {
-        "train_trials": 6,
-        "fig11_ambients_c": (15.0, 35.0),
-        "retune_max_trials": 4,
-        "drift_trials": 6,
-        "step_max_trials": 6,
-        "svd_thresholds": (0.0, 0.02, 0.1, 0.5),
-    },
     # seconds-long run through every code path (tests, smoke checks); not a result
     "smoke": {
         "step_s": 2.0,
@@ -87,6 +81,8 @@ def config_for(scale: str) -> Any:
 
     if scale == "paper":
         return SMAStudyConfig.full()
+    if scale == "quick":
+        return SMAStudyConfig.smoke()
     return SMAStudyConfig(**SCALES[scale])
 
 
@@ -134,6 +130,6 @@ def run(out: Path, scale: str, executor: Any) -> PartReport:
         wall_s=time.perf_counter() - start,
         sample_sizes=f"{trials or 0:.0f} trials per desired angle at the {scale} scale "
         "(see the run's config)",
-        config={"scale": scale, "study": SCALES.get(scale, "SMAStudyConfig.full()")},
+        config={"scale": scale, "study": to_jsonable(config_for(scale))},
         extra_rows=fig11_rows(r),
     )
