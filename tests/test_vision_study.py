@@ -23,7 +23,7 @@ from neuromanip.studies.camera import (
     random_poses,
     run_camera_study,
 )
-from neuromanip.studies.camera_loop import ClosedLoopConfig, run_closed_loop
+from neuromanip.studies.camera_loop import ClosedLoopConfig, protocol_segments, run_closed_loop
 from neuromanip.vision.angles import ESTIMATED_INDEX, JointAngleEstimator
 from neuromanip.vision.camera import HandCamera, RenderingUnavailable
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure, simulator_angles
@@ -171,15 +171,32 @@ def test_camera_measure_takes_frames_at_its_rate_and_checks_its_hand() -> None:
 def test_closed_loop_both_ways_on_a_short_staircase() -> None:
     config = ClosedLoopConfig(hands=1, train_hands=1, train_trials=1, step_s=0.5, rest_s=0.2)
     loop = run_closed_loop(config)
-    for source in ("truth", "camera"):
-        table = loop[source]["table"]
-        assert [row["desired_deg"] for row in table] == list(range(10, 100, 10))
-        assert all(row["min_deg"] <= row["max_deg"] for row in table)
-        assert loop[source]["max_abs_error_deg"] == max(r["max_abs_error_deg"] for r in table)
-    camera = loop["camera"]
-    assert camera["pictures"] == round((0.2 + 9 * 0.5) * 50)  # one per 50 Hz tick
-    assert 0.0 <= camera["missing_rate"] <= 1.0
-    assert set(camera["missing_rate_by_actuator"]) == set(SMAHand().actuator_names)
+    for protocol in ("all_fingers", "one_finger"):
+        for source in ("truth", "camera"):
+            run = loop[protocol][source]
+            table = run["table"]
+            assert [row["desired_deg"] for row in table] == list(range(10, 100, 10))
+            assert all(row["min_deg"] <= row["max_deg"] for row in table)
+            assert run["max_abs_error_deg"] == max(r["max_abs_error_deg"] for r in table)
+        camera = loop[protocol]["camera"]
+        assert camera["pictures"] == round((0.2 + 9 * 0.5) * 50)  # one per 50 Hz tick
+        assert 0.0 <= camera["missing_rate"] <= 1.0
+        assert set(camera["missing_rate_by_actuator"]) == set(SMAHand().actuator_names)
+    # all fingers: 8 actuators per step; one finger: the two of finger 0 (the index)
+    assert loop["all_fingers"]["truth"]["measurements_per_step"] == 8
+    assert loop["one_finger"]["truth"]["measurements_per_step"] == 2
+
+
+def test_one_finger_protocol_moves_finger_b_mod_4_of_hand_b() -> None:
+    segments = protocol_segments("one_finger", 5, 1.0, 0.5)
+    assert not np.any(segments[0].reference_rad)  # the rest
+    ref = np.asarray(segments[1].reference_rad)  # desired 10 deg
+    expected = np.zeros((5, 8))
+    for b, f in enumerate((0, 1, 2, 3, 0)):
+        expected[b, 2 * f : 2 * f + 2] = np.radians(10.0)
+    np.testing.assert_allclose(ref, expected)
+    with pytest.raises(UserError, match="unknown protocol"):
+        ClosedLoopConfig(protocols=("both_hands",))
 
 
 @pytest.mark.slow
@@ -190,7 +207,7 @@ def test_camera_part_smoke_report(tmp_path: Path) -> None:
     report = camera_part.run(tmp_path, "smoke", LocalExecutor(workers=1))
     quantities = [row.quantity for row in report.rows]
     assert "green box: median joint-angle error (deg)" in quantities
-    assert sum("Fig. 11 via camera" in q for q in quantities) == 9
+    assert sum("via camera" in q for q in quantities) == 18  # 9 steps x 2 protocols
     assert {f.png.name for f in report.figures} >= {"sequence.png", "fig11_closed_loop.png"}
     assert report.results["camera_closed_loop_hands"] == 1
 

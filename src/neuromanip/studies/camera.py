@@ -25,9 +25,10 @@ frames per CPU second of the process (one dedicated core); ``*_wall`` by the wal
 with ``load_average`` (``benchmarks/camera_speed.py`` is the fuller measurement).
 
 Closed loop (``studies.camera_loop``): the SMA PWM controller trained on the simulator's
-angles, then one Fig. 11 staircase of ``loop_hands`` hands with the simulator's angles and
-one with the camera's (``vision.feedback.CameraMeasure``; a joint the camera misses is
-held at its last valid reading). ``closed_loop.json`` keeps that part: a rerun with the same
+angles, then Fig. 11 staircases of ``loop_hands`` hands with the simulator's angles and
+with the camera's (``vision.feedback.CameraMeasure``; a joint the camera misses is held at
+its last valid reading), all fingers together (``closed_loop_*``) and one finger per hand
+(``closed_loop_one_finger_*``). ``closed_loop.json`` keeps that part: a rerun with the same
 options reuses it.
 
 Scales: ``CameraStudyConfig()`` is the full study; ``quick_config()`` the one
@@ -62,7 +63,12 @@ from neuromanip.figures import new_figure, save_figure
 from neuromanip.runs import atomic_write_bytes, atomic_write_json, to_jsonable
 from neuromanip.sim.sma_hand import HandConfig
 from neuromanip.sim.sma_hand_mjcf import SceneConfig, forward_kinematics, passive_pose_rad
-from neuromanip.studies.camera_loop import ClosedLoopConfig, closed_loop_figure, run_closed_loop
+from neuromanip.studies.camera_loop import (
+    PROTOCOLS,
+    ClosedLoopConfig,
+    closed_loop_figure,
+    run_closed_loop,
+)
 from neuromanip.studies.sma import PAPER_FIG11
 from neuromanip.vision.angles import (
     ESTIMATED_INDEX,
@@ -430,17 +436,30 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
         loop = run_closed_loop(loop_config)
         atomic_write_json(path, {"options": options, "results": _finite(loop)})
     closed_loop_figure(loop, PAPER_FIG11, out / "figures" / "fig11_closed_loop")
-    camera, truth = loop["camera"], loop["truth"]
+    flat: dict[str, Any] = {}
+    for protocol in PROTOCOLS:
+        if protocol not in loop:
+            continue
+        # all fingers (the SMA study's protocol) without infix, one finger as "one_finger_"
+        tag = "" if protocol == "all_fingers" else f"{protocol}_"
+        camera, truth = loop[protocol]["camera"], loop[protocol]["truth"]
+        flat.update(
+            {
+                f"closed_loop_{tag}max_error_deg_camera": camera["max_abs_error_deg"],
+                f"closed_loop_{tag}max_error_deg_truth": truth["max_abs_error_deg"],
+                f"closed_loop_{tag}within_band_rate_camera": camera["within_band_rate"],
+                f"closed_loop_{tag}within_band_rate_truth": truth["within_band_rate"],
+                f"closed_loop_{tag}missing_rate": camera["missing_rate"],
+                f"closed_loop_{tag}held_tick_rate": camera["held_tick_rate"],
+                f"closed_loop_{tag}held_tick_rate_moving": camera["held_tick_rate_moving"],
+                f"closed_loop_{tag}missing_rate_by_actuator": camera["missing_rate_by_actuator"],
+                f"closed_loop_{tag}measurements_per_step": truth["measurements_per_step"],
+                f"closed_loop_{tag}table_camera": camera["table"],
+                f"closed_loop_{tag}table_truth": truth["table"],
+            }
+        )
     return {
-        "closed_loop_max_error_deg_camera": camera["max_abs_error_deg"],
-        "closed_loop_max_error_deg_truth": truth["max_abs_error_deg"],
-        "closed_loop_within_band_rate_camera": camera["within_band_rate"],
-        "closed_loop_within_band_rate_truth": truth["within_band_rate"],
-        "closed_loop_missing_rate": camera["missing_rate"],
-        "closed_loop_held_tick_rate": camera["held_tick_rate"],
-        "closed_loop_missing_rate_by_actuator": camera["missing_rate_by_actuator"],
-        "closed_loop_table_camera": camera["table"],
-        "closed_loop_table_truth": truth["table"],
+        **flat,
         "paper_fig11_table": [
             {"desired_deg": d, "min_deg": lo, "max_deg": hi} for d, lo, hi in PAPER_FIG11
         ],

@@ -5,9 +5,14 @@ Protocol
     1. Train: ``train_trials`` staircases (rest, then 10, 20, ..., 90 deg, *seed* Fig. 11)
        at ``ambient_c`` on ``train_hands`` hands from the controller's physical prior, with
        the simulator's angles (as ``studies.sma``'s training).
-    2. Measure, once per source, from copies of the trained networks: one staircase of
-       ``hands`` hands side by side (the seed's 10 trials), the networks still learning
-       online from what that source reports.
+    2. Measure, once per protocol and source, from copies of the trained networks: one
+       staircase of ``hands`` hands side by side (the seed's 10 trials), the networks
+       still learning online from what that source reports. Protocols:
+         all_fingers  every actuator steps to each desired angle (as ``studies.sma``);
+         one_finger   hand b moves only finger b mod 4, the others rest straight (the
+                      seed's Figs. 8-9 move "a finger"; in one view the fingers flexed
+                      alike hide each other's markers, one finger alone does not).
+       Sources:
          truth   the simulator's angles at every control tick (50 Hz);
          camera  ``vision.feedback.CameraMeasure``: each hand rendered at 160 x 120 with
                  the tuned card settings at ``camera_rate_hz``, segmented, angles from the
@@ -17,10 +22,10 @@ Protocol
     two differ only in where the controller's angles come from. Errors are always of the
     true angles at the end of each step, as in ``studies.sma``.
 
-Numbers (``run_closed_loop``): per source the Fig. 11 rows (desired, min and max angle over
-hands x 8 joints, max |error|), its overall max |error| and the fraction within the
-1-deg band; for the camera how often a reading was missing (per picture and per joint, and
-the control ticks that ran on a held value).
+Numbers (``run_closed_loop``, under ``[protocol][source]``): the Fig. 11 rows (desired, min
+and max angle over the moving actuators of all hands, max |error|), the overall max |error|
+and the fraction within the 1-deg band; for the camera how often a reading was missing (per
+picture and per joint, and the control ticks that ran on a held value).
 """
 
 from __future__ import annotations
@@ -32,12 +37,14 @@ from typing import Any
 import numpy as np
 
 from neuromanip.config import check_range, knob
-from neuromanip.control.pwm import PWMConfig, PWMController, run_control, staircase
+from neuromanip.control.pwm import PWMConfig, PWMController, Segment, run_control, staircase
+from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import HandConfig, SMAHand
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure
 
 DESIRED_DEG: tuple[int, ...] = tuple(range(10, 100, 10))  # seed, Fig. 11
 SOURCES: tuple[str, ...] = ("truth", "camera")
+PROTOCOLS: tuple[str, ...] = ("all_fingers", "one_finger")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,6 +63,11 @@ class ClosedLoopConfig:
         "field), the controller's 50 Hz period",
     )
     band_deg: float = knob(1.0, "the goal band (deg): within +-1 deg")
+    protocols: tuple[str, ...] = knob(
+        PROTOCOLS,
+        "staircases measured: all_fingers (every actuator, as studies.sma), one_finger "
+        "(hand b moves finger b mod 4 only)",
+    )
     seed: int = knob(0, "seed of the controller's networks and of the camera noise")
 
     def __post_init__(self) -> None:
@@ -68,6 +80,11 @@ class ClosedLoopConfig:
         check_range(owner, "rest_s", self.rest_s, 0.0, 600.0)
         check_range(owner, "camera_rate_hz", self.camera_rate_hz, 0.1, 1000.0)
         check_range(owner, "band_deg", self.band_deg, 0.0, 90.0)
+        for name in self.protocols:
+            if name not in PROTOCOLS:
+                raise UserError(
+                    f"{owner}: unknown protocol {name!r}; valid: {', '.join(PROTOCOLS)}"
+                )
 
 
 def _controller(pwm: PWMConfig, batch: int, hand: SMAHand) -> PWMController:
@@ -81,8 +98,8 @@ def _controller(pwm: PWMConfig, batch: int, hand: SMAHand) -> PWMController:
 
 
 def fig11_rows(final_deg: np.ndarray) -> list[dict[str, float]]:
-    """Fig. 11 rows from the true angles (deg) at the end of each step, (9, hands, joints):
-    desired, min, max (over hands and joints) and max |error|."""
+    """Fig. 11 rows from the true angles (deg) at the end of each step, (9, ...): desired,
+    min, max (over the measurements of the step) and max |error|."""
     rows = []
     for k, desired in enumerate(DESIRED_DEG):
         err = final_deg[k] - desired
@@ -97,16 +114,36 @@ def fig11_rows(final_deg: np.ndarray) -> list[dict[str, float]]:
     return rows
 
 
+def protocol_segments(protocol: str, hands: int, step_s: float, rest_s: float) -> list[Segment]:
+    """The staircase of ``protocol``: ``all_fingers`` drives every actuator to each desired
+    angle (as ``studies.sma``); ``one_finger`` drives only finger ``b mod 4`` of hand b (its
+    MCP and distal units), the others resting straight (the seed: "moving a finger")."""
+    steps = staircase(DESIRED_DEG, step_s=step_s, rest_s=rest_s)
+    if protocol == "all_fingers":
+        return steps
+    return [Segment(s.duration_s, float(s.reference_rad) * moving_mask(hands)) for s in steps]
+
+
+def moving_mask(hands: int) -> np.ndarray:
+    """(hands, 8): 1 on the two actuators of finger b mod 4 of hand b (``one_finger``)."""
+    mask = np.zeros((hands, 8))
+    for b in range(hands):
+        mask[b, 2 * (b % 4) : 2 * (b % 4) + 2] = 1.0
+    return mask
+
+
 def run_closed_loop(
     config: ClosedLoopConfig, hand_config: HandConfig | None = None
 ) -> dict[str, Any]:
-    """Train once, then one Fig. 11 staircase per source (see the module notes)."""
+    """Train once, then one Fig. 11 staircase per protocol and source (see the module
+    notes); results under ``[protocol][source]``."""
     cfg = config
     hand_cfg = hand_config or HandConfig()
     start = time.perf_counter()
     pwm = PWMConfig(seed=cfg.seed)
-    protocol = staircase(DESIRED_DEG, step_s=cfg.step_s, rest_s=cfg.rest_s)
+    training = staircase(DESIRED_DEG, step_s=cfg.step_s, rest_s=cfg.rest_s)
     sensor = CameraAngles(seed=cfg.seed)
+    out: dict[str, Any] = {}
     try:
         trainer_hand = SMAHand(hand_cfg, batch=cfg.train_hands, ambient_c=cfg.ambient_c)
         sensor.prepare(trainer_hand)
@@ -116,57 +153,23 @@ def run_closed_loop(
             trainer.reset()
             trainer_hand.reset(ambient_c=cfg.ambient_c)
             trace = run_control(
-                trainer, trainer_hand, protocol, cfg.ambient_c, start_time_s=t,
+                trainer, trainer_hand, training, cfg.ambient_c, start_time_s=t,
                 band_deg=cfg.band_deg,
             )  # fmt: skip
             t = trace.end_time_s
         trained = trainer.state_dict()
-        out: dict[str, Any] = {"train_wall_s": time.perf_counter() - start}
-        for source in SOURCES:
-            begin = time.perf_counter()
-            hand = SMAHand(hand_cfg, batch=cfg.hands, ambient_c=cfg.ambient_c)
-            sensor.prepare(hand)
-            controller = _controller(pwm, cfg.hands, hand)
-            controller.load_state_dict({k: v.clone() for k, v in trained.items()})
-            camera = (
-                CameraMeasure(hand, sensor, rate_hz=cfg.camera_rate_hz)
-                if source == "camera"
-                else None
+        out["train_wall_s"] = time.perf_counter() - start
+        for protocol in cfg.protocols:
+            segments = protocol_segments(protocol, cfg.hands, cfg.step_s, cfg.rest_s)
+            moving = (
+                moving_mask(cfg.hands) > 0
+                if protocol == "one_finger"
+                else np.ones((cfg.hands, 8), dtype=bool)
             )
-            trace = run_control(
-                controller, hand, protocol, cfg.ambient_c, start_time_s=t,
-                band_deg=cfg.band_deg, measure=camera,
-            )  # fmt: skip
-            steps = [s for s in trace.segments if s.reference_rad.max() > 0]
-            final = np.degrees(np.stack([s.final_angle_rad for s in steps]))
-            err = final - np.array(DESIRED_DEG, dtype=np.float64)[:, None, None]
-            result: dict[str, Any] = {
-                "table": fig11_rows(final),
-                "max_abs_error_deg": float(np.abs(err).max()),
-                "within_band_rate": float((np.abs(err) <= cfg.band_deg).mean()),
-                "wall_s": time.perf_counter() - begin,
+            out[protocol] = {
+                source: _measure(cfg, pwm, hand_cfg, sensor, trained, segments, moving, source, t)
+                for source in SOURCES
             }
-            if camera is not None:
-                ticks = sum(round(s.duration_s / pwm.control_period_s) for s in protocol)
-                result.update(
-                    {
-                        "pictures": camera.frames * cfg.hands,
-                        "missing_rate": camera.missing_rate,
-                        "missing_rate_by_actuator": dict(
-                            zip(
-                                hand.actuator_names,
-                                (camera.missing_frames / max(camera.frames * cfg.hands, 1))
-                                .round(6)
-                                .tolist(),
-                                strict=True,
-                            )
-                        ),
-                        "held_tick_rate": float(
-                            trace.missing_ticks.sum() / max(ticks * cfg.hands * hand.n_actuators, 1)
-                        ),
-                    }
-                )
-            out[source] = result
     finally:
         sensor.close()
     out["hands"] = cfg.hands
@@ -176,32 +179,95 @@ def run_closed_loop(
     return out
 
 
+def _measure(
+    cfg: ClosedLoopConfig,
+    pwm: PWMConfig,
+    hand_cfg: HandConfig,
+    sensor: CameraAngles,
+    trained: dict[str, Any],
+    segments: list[Segment],
+    moving: np.ndarray,
+    source: str,
+    t: float,
+) -> dict[str, Any]:
+    """One staircase of ``cfg.hands`` hands from the trained networks, the controller given
+    ``source``'s angles; numbers over the ``moving`` actuators (hands, 8)."""
+    begin = time.perf_counter()
+    hand = SMAHand(hand_cfg, batch=cfg.hands, ambient_c=cfg.ambient_c)
+    sensor.prepare(hand)
+    controller = _controller(pwm, cfg.hands, hand)
+    controller.load_state_dict({k: v.clone() for k, v in trained.items()})
+    camera = CameraMeasure(hand, sensor, rate_hz=cfg.camera_rate_hz) if source == "camera" else None
+    trace = run_control(
+        controller, hand, segments, cfg.ambient_c, start_time_s=t, band_deg=cfg.band_deg,
+        measure=camera,
+    )  # fmt: skip
+    steps = [s for s in trace.segments if s.reference_rad.max() > 0]
+    final = np.degrees(np.stack([s.final_angle_rad[moving] for s in steps]))  # (9, N)
+    err = final - np.array(DESIRED_DEG, dtype=np.float64)[:, None]
+    result: dict[str, Any] = {
+        "table": fig11_rows(final),
+        "max_abs_error_deg": float(np.abs(err).max()),
+        "within_band_rate": float((np.abs(err) <= cfg.band_deg).mean()),
+        "measurements_per_step": int(final.shape[1]),
+        "wall_s": time.perf_counter() - begin,
+    }
+    if camera is not None:
+        ticks = sum(round(s.duration_s / pwm.control_period_s) for s in segments)
+        pictures = max(camera.frames * cfg.hands, 1)
+        by_actuator = (camera.missing_frames / pictures).round(6).tolist()
+        result.update(
+            {
+                "pictures": camera.frames * cfg.hands,
+                "missing_rate": camera.missing_rate,
+                "missing_rate_by_actuator": dict(
+                    zip(hand.actuator_names, by_actuator, strict=True)
+                ),
+                "held_tick_rate": float(
+                    trace.missing_ticks.sum() / max(ticks * cfg.hands * hand.n_actuators, 1)
+                ),
+                "held_tick_rate_moving": float(
+                    trace.missing_ticks[moving].sum() / max(ticks * int(moving.sum()), 1)
+                ),
+            }
+        )
+    return result
+
+
 def closed_loop_figure(
     loop: dict[str, Any], paper: tuple[tuple[int, int, int], ...], stem: Any
 ) -> None:
-    """Fig. 11 both ways: min-max of the measured angle per desired angle, truth and
-    camera, next to the seed's."""
-    from neuromanip.figures import new_figure, save_figure
+    """Fig. 11 both ways, one panel per protocol: min-max of the measured angle per desired
+    angle, simulator's and camera's angles, next to the seed's."""
+    import matplotlib.pyplot as plt
 
-    fig, ax = new_figure(6.5, 4.0)
+    from neuromanip.figures import save_figure
+
+    protocols = [p for p in PROTOCOLS if p in loop]
+    fig, axes = plt.subplots(
+        1, len(protocols), figsize=(5.2 * len(protocols), 4.0), squeeze=False,
+        constrained_layout=True,
+    )  # fmt: skip
     width = 2.2
-    series = [("paper", [(lo, hi) for _, lo, hi in paper], "0.5")]
-    for source, colour in (("truth", "tab:blue"), ("camera", "tab:red")):
-        series.append(
-            (source, [(r["min_deg"], r["max_deg"]) for r in loop[source]["table"]], colour)
+    for ax, protocol in zip(axes[0], protocols, strict=True):
+        runs = loop[protocol]
+        series = [("paper", [(lo, hi) for _, lo, hi in paper], "0.5")]
+        for source, colour in (("truth", "tab:blue"), ("camera", "tab:red")):
+            ranges = [(r["min_deg"], r["max_deg"]) for r in runs[source]["table"]]
+            series.append((source, ranges, colour))
+        for k, (name, ranges, colour) in enumerate(series):
+            for desired, (lo, hi) in zip(DESIRED_DEG, ranges, strict=True):
+                x = desired + (k - 1) * width
+                ax.plot([x, x], [lo, hi], color=colour, lw=4, solid_capstyle="butt",
+                        label=name if desired == DESIRED_DEG[0] else None)  # fmt: skip
+        ax.plot([5, 95], [5, 95], color="k", lw=0.6, ls="--")
+        ax.set_xlabel("desired angle (deg)")
+        ax.set_ylabel("measured angle, min to max (deg)")
+        ax.set_title(
+            f"{protocol.replace('_', ' ')}: max |error| truth "
+            f"{runs['truth']['max_abs_error_deg']:.1f}, camera "
+            f"{runs['camera']['max_abs_error_deg']:.1f} deg",
+            fontsize=9,
         )
-    for k, (name, ranges, colour) in enumerate(series):
-        for desired, (lo, hi) in zip(DESIRED_DEG, ranges, strict=True):
-            x = desired + (k - 1) * width
-            ax.plot([x, x], [lo, hi], color=colour, lw=4, solid_capstyle="butt",
-                    label=name if desired == DESIRED_DEG[0] else None)  # fmt: skip
-    ax.plot([5, 95], [5, 95], color="k", lw=0.6, ls="--")
-    ax.set_xlabel("desired angle (deg)")
-    ax.set_ylabel("measured angle, min to max (deg)")
-    ax.set_title(
-        f"Fig. 11 closed loop: max |error| truth {loop['truth']['max_abs_error_deg']:.1f}, "
-        f"camera {loop['camera']['max_abs_error_deg']:.1f} deg",
-        fontsize=9,
-    )
-    ax.legend(fontsize=8)
+        ax.legend(fontsize=8)
     save_figure(fig, stem)

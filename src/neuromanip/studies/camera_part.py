@@ -92,6 +92,28 @@ PART = StudyPart(
             fmt="{:.2f}",
         ),
         Claim(
+            "closed_loop_one_finger_max_error_deg_truth",
+            "Fig. 11, one finger at a time, simulator's angles: worst |error| (deg)",
+            "5 (the seed's camera loop)",
+            5.0,
+            "lower",
+            fmt="{:.2f}",
+        ),
+        Claim(
+            "closed_loop_one_finger_max_error_deg_camera",
+            "Fig. 11, one finger at a time, camera's angles: worst |error| (deg)",
+            "5 (the seed's camera loop)",
+            5.0,
+            "lower",
+            fmt="{:.2f}",
+        ),
+        Claim(
+            "closed_loop_one_finger_held_tick_rate_moving",
+            "closed loop, one finger: control ticks on a held reading (moving joints)",
+            "not stated",
+            fmt="{:.1%}",
+        ),
+        Claim(
             "closed_loop_missing_rate",
             "closed loop: camera readings missing (held)",
             "not stated",
@@ -127,14 +149,21 @@ def fig11_rows(results: dict[str, Any]) -> list[Row]:
     """Figure 11 through the camera: the paper's min…max per desired angle beside ours."""
     paper = {r["desired_deg"]: r for r in results.get("paper_fig11_table", [])}
     out = []
+    for tag, label in (("", "all fingers"), ("one_finger_", "one finger")):
+        out.extend(_rows(results, paper, tag, label))
+    return out
+
+
+def _rows(results: dict[str, Any], paper: dict[Any, Any], tag: str, label: str) -> list[Row]:
+    out = []
     for source in ("camera", "truth"):
-        for row in results.get(f"closed_loop_table_{source}", []):
+        for row in results.get(f"closed_loop_{tag}table_{source}", []):
             ref = paper.get(row["desired_deg"])
             lo, hi = row["min_deg"], row["max_deg"]
             within = ref is not None and ref["min_deg"] <= lo and hi <= ref["max_deg"]
             out.append(
                 Row(
-                    f"Fig. 11 via {source}: desired {row['desired_deg']:.0f}°, min…max",
+                    f"Fig. 11, {label}, via {source}: desired {row['desired_deg']:.0f}°, min…max",
                     f"{ref['min_deg']}…{ref['max_deg']}" if ref else "—",
                     f"{lo:.1f}…{hi:.1f}",
                     "meets" if within else "misses",
