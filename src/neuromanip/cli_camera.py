@@ -77,10 +77,14 @@ def camera(
         if median is not None
         else f"green box: no angle measured; results: {out / 'results.json'}"
     )
-    if "closed_loop_max_error_deg_camera" in results:
+    for tag, label in (("", "all fingers"), ("one_finger_", "one finger")):
+        if f"closed_loop_{tag}max_error_deg_camera" not in results:
+            continue
+        truth = results[f"closed_loop_{tag}max_error_deg_truth"]
+        seen = results[f"closed_loop_{tag}max_error_deg_camera"]
+        held = results[f"closed_loop_{tag}held_tick_rate_moving"]
         typer.echo(
-            f"closed loop (Fig. 11): max |error| {results['closed_loop_max_error_deg_truth']:.1f} "
-            f"deg with the simulator's angles, {results['closed_loop_max_error_deg_camera']:.1f} "
-            f"deg with the camera's ({results['closed_loop_missing_rate']:.0%} of readings "
-            "missing, held)"
+            f"closed loop (Fig. 11, {label}): max |error| {truth:.1f} deg with the "
+            f"simulator's angles, {seen:.1f} deg with the camera's ({held:.0%} of the moving "
+            "joints' control ticks on a held reading)"
         )
