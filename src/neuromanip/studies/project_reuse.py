@@ -8,7 +8,8 @@ start from layers of a pruned network trained on the ``reuse_source_joints`` arm
   (the study's cell "a-b"); its diagonal 𝒫_jj is how much of target layer j is read from
   the corresponding source layer. ``best``: the hidden layer with the largest 𝒫_jj,
   ``worst``: the smallest; ``all``: every hidden layer; ``scratch``: none.
-* Donor: the first pruned network of the source arm. Every condition uses its hidden
+* Donor: the first pruned network of the source arm that passed validation after its
+  last reduction step (else the first). Every condition uses its hidden
   widths, so only the initial values differ. The output layer (3n outputs) is always
   freshly initialised. The first hidden layer's inputs differ between arms (Eq. 1 has
   2n + 2 entries); its weights are carried over as the *naive* input transform (the
@@ -187,7 +188,8 @@ def run_reuse(
             records.append(mapping_record(out, config, arms, n_s, i, n_t, j, inputs))
     cell = summarise_cell(records)
     best, worst = choose_layers(cell["layer_projection"])
-    donor = source.nets[0]
+    donor_index = _donor_index(source)
+    donor = source.nets[donor_index]
     layers = {
         "scratch": [],
         "best": [best],
@@ -232,7 +234,19 @@ def run_reuse(
             initial_state=state,
         )
         trained = training.run()
-    return _summary(config, cell, layers, donor, trained, source.ids[0])
+    return _summary(config, cell, layers, donor, trained, source.ids[donor_index])
+
+
+def _donor_index(source: ArmNetworks) -> int:
+    """The first source network that passed validation after its last reduction step
+    (the first network if none did)."""
+    steps = source.prune_results.get("steps") or []
+    if steps:
+        by_id = {int(r["network"]): bool(r["validated"]) for r in steps[-1]["networks"]}
+        for k, m in enumerate(source.ids):
+            if by_id.get(m):
+                return k
+    return 0
 
 
 def _summary(
