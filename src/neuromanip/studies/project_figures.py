@@ -53,7 +53,7 @@ def benchmark(results: dict[str, Any], stem: Path) -> list[Path]:
     variants += [(f"linear_{lam}", "trained", f"linear λ={lam[3:]}") for lam in lams]
     variants += [("greedy", "trained", "greedy"), ("linear", "random", "linear, random src")]
     variants += [("greedy", "random", "greedy, random src")]
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8), layout="constrained")
     width = 0.8 / (len(variants) + 1)
     x = np.arange(len(pairs))
     for ax, (metric, label) in zip(axes, _METRICS, strict=True):
@@ -97,7 +97,7 @@ def mapping_tables(results: dict[str, Any], stem: Path) -> list[Path]:
     plt = _plt()
     joints = results["joints"]
     labels = [str(j) for j in joints]
-    fig, axes = plt.subplots(2, 3, figsize=(12, 7))
+    fig, axes = plt.subplots(2, 3, figsize=(12, 7), layout="constrained")
     for row, (table, kind) in enumerate(
         ((results["cells"], "trained"), (results["random_cells"], "random source"))
     ):
@@ -118,7 +118,7 @@ def layer_error(results: dict[str, Any], stem: Path) -> list[Path]:
     plt = _plt()
     cell_key = "3-3" if "3-3" in results["cells"] else next(iter(results["cells"]), None)
     cell = results["cells"].get(cell_key) if cell_key else None
-    fig, ax = plt.subplots(figsize=(5, 4.2))
+    fig, ax = plt.subplots(figsize=(5, 4.2), layout="constrained")
     if cell and cell.get("layer_error") is not None:
         M = np.array(cell["layer_error"], dtype=np.float64)
         labels = [str(k + 1) for k in range(M.shape[0])]
@@ -133,7 +133,7 @@ def transforms(results: dict[str, Any], stem: Path) -> list[Path]:
     """Figure 6D: naive vs balanced input transform per cross-arm mapping."""
     plt = _plt()
     pairs = [k for k in results["cells"] if k.split("-")[0] != k.split("-")[1]]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), layout="constrained")
     x = np.arange(len(pairs))
     main = results["transform"]
     other = "naive" if main == "balanced" else "balanced"
@@ -156,7 +156,7 @@ def layer_projections(results: dict[str, Any], stem: Path) -> list[Path]:
     plt = _plt()
     joints = results["joints"]
     n = len(joints)
-    fig, axes = plt.subplots(n, n, figsize=(3.2 * n, 3.0 * n), squeeze=False)
+    fig, axes = plt.subplots(n, n, figsize=(3.2 * n, 3.0 * n), squeeze=False, layout="constrained")
     for r, a in enumerate(joints):
         for c, b in enumerate(joints):
             ax = axes[r, c]
@@ -183,7 +183,7 @@ def reuse(results: dict[str, Any], folder: Path) -> list[Path]:
     data = results.get("reuse") or {}
     paths: list[Path] = []
     if f"{CONDITIONS[0]}_episodes_mean" in data:
-        fig, ax = plt.subplots(figsize=(6, 4))
+        fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
         for k, c in enumerate(CONDITIONS):
             vals = [v if v is not None else data["budget_episodes"] for v in data[f"{c}_episodes"]]
             ax.scatter(np.full(len(vals), k), vals, color="tab:gray", s=12)
@@ -207,7 +207,7 @@ def reuse(results: dict[str, Any], folder: Path) -> list[Path]:
         paths += save_figure(fig, folder / "reuse_episodes")
     cell = results["cells"].get(f"{data.get('source_joints')}-{data.get('target_joints')}")
     if cell and cell.get("layer_cka") is not None:
-        fig, ax = plt.subplots(figsize=(5, 4))
+        fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
         cka = np.array(cell["layer_cka"], dtype=np.float64)
         proj = np.array(cell["layer_projection"], dtype=np.float64)
         ax.scatter(proj.ravel(), cka.ravel(), s=10, label="all layer pairs")
