@@ -172,7 +172,7 @@ def test_closed_loop_both_ways_on_a_short_staircase() -> None:
     config = ClosedLoopConfig(hands=1, train_hands=1, train_trials=1, step_s=0.5, rest_s=0.2)
     loop = run_closed_loop(config)
     for protocol in ("all_fingers", "one_finger"):
-        for source in ("truth", "camera"):
+        for source in ("truth", "noisy_truth", "camera"):
             run = loop[protocol][source]
             table = run["table"]
             assert [row["desired_deg"] for row in table] == list(range(10, 100, 10))
@@ -208,6 +208,7 @@ def test_camera_part_smoke_report(tmp_path: Path) -> None:
     quantities = [row.quantity for row in report.rows]
     assert "green box: median joint-angle error (deg)" in quantities
     assert sum("via camera" in q for q in quantities) == 18  # 9 steps x 2 protocols
+    assert sum("via noisy_truth" in q for q in quantities) == 18
     assert {f.png.name for f in report.figures} >= {"sequence.png", "fig11_closed_loop.png"}
     assert report.results["camera_closed_loop_hands"] == 1
 

@@ -25,9 +25,10 @@ frames per CPU second of the process (one dedicated core); ``*_wall`` by the wal
 with ``load_average`` (``benchmarks/camera_speed.py`` is the fuller measurement).
 
 Closed loop (``studies.camera_loop``): the SMA PWM controller trained on the simulator's
-angles, then Fig. 11 staircases of ``loop_hands`` hands with the simulator's angles and
-with the camera's (``vision.feedback.CameraMeasure``; a joint the camera misses is held at
-its last valid reading), all fingers together (``closed_loop_*``) and one finger per hand
+angles, then Fig. 11 staircases of ``loop_hands`` hands with the simulator's angles, with
+them plus 0.2 deg Gaussian noise (``noisy_truth``: the controller's own noise sensitivity)
+and with the camera's (``vision.feedback.CameraMeasure``; a joint the camera misses is held
+at its last valid reading), all fingers together (``closed_loop_*``) and one finger per hand
 (``closed_loop_one_finger_*``). ``closed_loop.json`` keeps that part: a rerun with the same
 options reuses it.
 
@@ -443,10 +444,14 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
         # all fingers (the SMA study's protocol) without infix, one finger as "one_finger_"
         tag = "" if protocol == "all_fingers" else f"{protocol}_"
         camera, truth = loop[protocol]["camera"], loop[protocol]["truth"]
+        noisy = loop[protocol]["noisy_truth"]
         flat.update(
             {
                 f"closed_loop_{tag}max_error_deg_camera": camera["max_abs_error_deg"],
                 f"closed_loop_{tag}max_error_deg_truth": truth["max_abs_error_deg"],
+                f"closed_loop_{tag}max_error_deg_noisy_truth": noisy["max_abs_error_deg"],
+                f"closed_loop_{tag}within_band_rate_noisy_truth": noisy["within_band_rate"],
+                f"closed_loop_{tag}table_noisy_truth": noisy["table"],
                 f"closed_loop_{tag}within_band_rate_camera": camera["within_band_rate"],
                 f"closed_loop_{tag}within_band_rate_truth": truth["within_band_rate"],
                 f"closed_loop_{tag}missing_rate": camera["missing_rate"],
@@ -460,6 +465,7 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
         )
     return {
         **flat,
+        "closed_loop_noise_deg": loop_config.noise_deg,
         "paper_fig11_table": [
             {"desired_deg": d, "min_deg": lo, "max_deg": hi} for d, lo, hi in PAPER_FIG11
         ],

@@ -14,6 +14,9 @@ Protocol
                       alike hide each other's markers, one finger alone does not).
        Sources:
          truth   the simulator's angles at every control tick (50 Hz);
+         noisy_truth  the simulator's angles plus Gaussian noise (``noise_deg``, about
+                 the camera's median error): how much of the camera's result is the
+                 controller's sensitivity to measurement noise;
          camera  ``vision.feedback.CameraMeasure``: each hand rendered at 160 x 120 with
                  the tuned card settings at ``camera_rate_hz``, segmented, angles from the
                  markers; a joint the camera does not measure is NaN and the controller
@@ -43,7 +46,7 @@ from neuromanip.sim.sma_hand import HandConfig, SMAHand
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure
 
 DESIRED_DEG: tuple[int, ...] = tuple(range(10, 100, 10))  # seed, Fig. 11
-SOURCES: tuple[str, ...] = ("truth", "camera")
+SOURCES: tuple[str, ...] = ("truth", "noisy_truth", "camera")
 PROTOCOLS: tuple[str, ...] = ("all_fingers", "one_finger")
 
 
@@ -63,6 +66,11 @@ class ClosedLoopConfig:
         "field), the controller's 50 Hz period",
     )
     band_deg: float = knob(1.0, "the goal band (deg): within +-1 deg")
+    noise_deg: float = knob(
+        0.2,
+        "noisy_truth source: the simulator's angles plus Gaussian noise of this standard "
+        "deviation (deg) at every tick; 0.2 ~ the camera's median angle error (0.19 deg)",
+    )
     protocols: tuple[str, ...] = knob(
         PROTOCOLS,
         "staircases measured: all_fingers (every actuator, as studies.sma), one_finger "
@@ -80,6 +88,7 @@ class ClosedLoopConfig:
         check_range(owner, "rest_s", self.rest_s, 0.0, 600.0)
         check_range(owner, "camera_rate_hz", self.camera_rate_hz, 0.1, 1000.0)
         check_range(owner, "band_deg", self.band_deg, 0.0, 90.0)
+        check_range(owner, "noise_deg", self.noise_deg, 0.0, 45.0)
         for name in self.protocols:
             if name not in PROTOCOLS:
                 raise UserError(
@@ -198,9 +207,17 @@ def _measure(
     controller = _controller(pwm, cfg.hands, hand)
     controller.load_state_dict({k: v.clone() for k, v in trained.items()})
     camera = CameraMeasure(hand, sensor, rate_hz=cfg.camera_rate_hz) if source == "camera" else None
+    measure: Any = camera
+    if source == "noisy_truth":
+        rng = np.random.default_rng([cfg.seed, 7])
+        sigma = np.radians(cfg.noise_deg)
+
+        def measure(angles: np.ndarray, _t: float) -> np.ndarray:
+            return angles + sigma * rng.standard_normal(angles.shape)
+
     trace = run_control(
         controller, hand, segments, cfg.ambient_c, start_time_s=t, band_deg=cfg.band_deg,
-        measure=camera,
+        measure=measure,
     )  # fmt: skip
     steps = [s for s in trace.segments if s.reference_rad.max() > 0]
     final = np.degrees(np.stack([s.final_angle_rad[moving] for s in steps]))  # (9, N)
@@ -248,16 +265,20 @@ def closed_loop_figure(
         1, len(protocols), figsize=(5.2 * len(protocols), 4.0), squeeze=False,
         constrained_layout=True,
     )  # fmt: skip
-    width = 2.2
+    width = 1.8
     for ax, protocol in zip(axes[0], protocols, strict=True):
         runs = loop[protocol]
         series = [("paper", [(lo, hi) for _, lo, hi in paper], "0.5")]
-        for source, colour in (("truth", "tab:blue"), ("camera", "tab:red")):
+        for source, colour in (
+            ("truth", "tab:blue"),
+            ("noisy_truth", "tab:orange"),
+            ("camera", "tab:red"),
+        ):
             ranges = [(r["min_deg"], r["max_deg"]) for r in runs[source]["table"]]
             series.append((source, ranges, colour))
         for k, (name, ranges, colour) in enumerate(series):
             for desired, (lo, hi) in zip(DESIRED_DEG, ranges, strict=True):
-                x = desired + (k - 1) * width
+                x = desired + (k - 1.5) * width
                 ax.plot([x, x], [lo, hi], color=colour, lw=4, solid_capstyle="butt",
                         label=name if desired == DESIRED_DEG[0] else None)  # fmt: skip
         ax.plot([5, 95], [5, 95], color="k", lw=0.6, ls="--")
@@ -265,7 +286,8 @@ def closed_loop_figure(
         ax.set_ylabel("measured angle, min to max (deg)")
         ax.set_title(
             f"{protocol.replace('_', ' ')}: max |error| truth "
-            f"{runs['truth']['max_abs_error_deg']:.1f}, camera "
+            f"{runs['truth']['max_abs_error_deg']:.1f}, noisy truth "
+            f"{runs['noisy_truth']['max_abs_error_deg']:.1f}, camera "
             f"{runs['camera']['max_abs_error_deg']:.1f} deg",
             fontsize=9,
         )

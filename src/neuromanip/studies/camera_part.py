@@ -92,6 +92,12 @@ PART = StudyPart(
             fmt="{:.2f}",
         ),
         Claim(
+            "closed_loop_max_error_deg_noisy_truth",
+            "Fig. 11 with the simulator's angles + 0.2° noise: worst |error| (deg)",
+            "not stated",
+            fmt="{:.2f}",
+        ),
+        Claim(
             "closed_loop_one_finger_max_error_deg_truth",
             "Fig. 11, one finger at a time, simulator's angles: worst |error| (deg)",
             "5 (the seed's camera loop)",
@@ -156,7 +162,7 @@ def fig11_rows(results: dict[str, Any]) -> list[Row]:
 
 def _rows(results: dict[str, Any], paper: dict[Any, Any], tag: str, label: str) -> list[Row]:
     out = []
-    for source in ("camera", "truth"):
+    for source in ("camera", "noisy_truth", "truth"):
         for row in results.get(f"closed_loop_{tag}table_{source}", []):
             ref = paper.get(row["desired_deg"])
             lo, hi = row["min_deg"], row["max_deg"]
