@@ -38,8 +38,12 @@ def reach_project(
         int | None, typer.Option(help=doc_of(ProjectConfig, "networks") + " [default: scale's]")
     ] = None,
     scale: Annotated[
-        str, typer.Option(help=f"preset of the other options: {', '.join(SCALES)}")
-    ] = "full",
+        str,
+        typer.Option(
+            help=f"preset of the other options: {', '.join(SCALES)} (paper: M = 5 on every "
+            "arm; full: what the README reports; quick: for reproduce)"
+        ),
+    ] = "paper",
     seed: Annotated[int, typer.Option(help=doc_of(ProjectConfig, "seed"))] = 0,
     reuse: Annotated[
         bool | None, typer.Option(help=doc_of(ProjectConfig, "reuse") + " [default: scale's]")
