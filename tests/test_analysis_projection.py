@@ -14,8 +14,10 @@ from neuromanip.analysis.projection import (
     coverage,
     cross_distance,
     lasso_objective,
+    layer_errors,
     layer_projection,
     nonneg_lasso,
+    nonneg_lasso_gram,
     normalized_error,
     project,
     projection_metrics,
@@ -101,6 +103,23 @@ def test_cross_distance_matches_eq2_written_out() -> None:
     np.testing.assert_allclose(cross_distance(A, B, episode_lengths=lengths), expected, rtol=1e-9)
     pooled = np.linalg.norm(b_bar[:, :, None] - a_bar[:, None, :], axis=0)
     np.testing.assert_allclose(cross_distance(A, B), pooled, rtol=1e-9)
+
+
+def test_cross_distance_equal_episodes_batched_path_matches_eq2_written_out() -> None:
+    # Equal episode lengths take the batched path; compare with the sum written out.
+    rng = np.random.default_rng(12)
+    A = relu_activations(rng, 40, 3)
+    B = relu_activations(rng, 40, 5)
+    a_bar, b_bar = A / A.max(0), B / B.max(0)
+    expected = np.zeros((5, 3))
+    for k in range(5):
+        for m in range(3):
+            expected[k, m] = np.mean(
+                [np.linalg.norm(a_bar[s : s + 8, m] - b_bar[s : s + 8, k]) for s in range(0, 40, 8)]
+            )
+    np.testing.assert_allclose(cross_distance(A, B, episode_lengths=[8] * 5), expected, rtol=1e-9)
+    # Identical columns are at distance exactly 0 on the batched path too.
+    assert cross_distance(A, A, episode_lengths=[8] * 5)[1, 1] == 0.0
 
 
 def test_greedy_per_episode_distance_differs_from_pooled_norm() -> None:
@@ -429,3 +448,68 @@ def test_metric_inputs_are_checked() -> None:
     with pytest.raises(UserError, match="summing to 4"):
         layer_projection(np.ones((4, 2)), source_layers=[2, 1], target_layers=[2])
     assert math.isclose(coverage(np.ones((1, 3))), 0.0)  # K = 1: entropy defined as 0
+
+
+# --- layer-to-layer errors on one Gram matrix ------------------------------------------
+
+
+def test_layer_errors_equal_project_on_layer_slices() -> None:
+    rng = np.random.default_rng(21)
+    A_fit, B_fit = relu_activations(rng, 300, 7), relu_activations(rng, 300, 6)
+    A_val, B_val = relu_activations(rng, 200, 7), relu_activations(rng, 200, 6)
+    src, tgt = [2, 4], [3, 4]
+    got = layer_errors(A_fit, B_fit, A_val, B_val, source_layers=src, target_layers=tgt, lam=0.5)
+    s_edges, t_edges = np.cumsum([0, *src]), np.cumsum([0, *tgt])
+    for i, j in itertools.product(range(2), range(2)):
+        bs, ts = slice(s_edges[i], s_edges[i + 1]), slice(t_edges[j], t_edges[j + 1])
+        P = project(A_fit[:, ts], B_fit[:, bs], lam=0.5)
+        expected = normalized_error(P, A_val[:, ts], B_val[:, bs])
+        assert math.isclose(got[i, j], expected, rel_tol=1e-9, abs_tol=1e-12)
+
+
+def test_layer_errors_of_a_layer_onto_itself_without_regularisation_is_zero() -> None:
+    rng = np.random.default_rng(22)
+    X = relu_activations(rng, 100, 5)
+    got = layer_errors(X, X, X, X, source_layers=[5], target_layers=[5], lam=0.0, tol=1e-12)
+    assert got[0, 0] < 1e-9
+
+
+def test_nonneg_lasso_gram_equals_nonneg_lasso() -> None:
+    rng = np.random.default_rng(23)
+    X, Y = relu_activations(rng, 200, 6), relu_activations(rng, 200, 4)
+    direct = nonneg_lasso(X, Y, lam=1.0)
+    gram = nonneg_lasso_gram(X.T @ X, X.T @ Y, (Y * Y).sum(axis=0), lam=1.0)
+    np.testing.assert_array_equal(direct.coef, gram.coef)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"lam": -1.0}, "λ ≥ 0"),
+        ({"source_layers": [2, 2]}, "summing to 3"),
+        ({"A_val": np.ones((5, 2))}, "fit and validation"),
+        ({"B_val": np.ones((4, 3))}, "same inputs"),
+        ({"A_fit": np.zeros((6, 4))}, "all activations are zero"),
+    ],
+)
+def test_layer_errors_bad_input(kwargs: dict[str, object], message: str) -> None:
+    args: dict[str, object] = {
+        "A_fit": np.ones((6, 4)),
+        "B_fit": np.ones((6, 3)),
+        "A_val": np.ones((5, 4)),
+        "B_val": np.ones((5, 3)),
+        "source_layers": [1, 2],
+        "target_layers": [2, 2],
+    }
+    args.update(kwargs)
+    with pytest.raises(UserError, match=message):
+        layer_errors(**args)  # type: ignore[arg-type]
+
+
+def test_nonneg_lasso_gram_bad_input() -> None:
+    with pytest.raises(UserError, match="K × K"):
+        nonneg_lasso_gram(np.ones((3, 2)), np.ones((3, 1)), np.ones(1), lam=1.0)
+    with pytest.raises(UserError, match="one value per target"):
+        nonneg_lasso_gram(np.eye(3), np.ones((3, 2)), np.ones(3), lam=1.0)
+    with pytest.raises(UserError, match="λ ≥ 0"):
+        nonneg_lasso_gram(np.eye(3), np.ones((3, 2)), np.ones(2), lam=float("nan"))
