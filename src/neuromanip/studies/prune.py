@@ -22,7 +22,11 @@ Procedure (``neuromanip reach prune``):
 Retraining (choices the seed leaves open, documented here):
 
 * A reduced network that already passes the validation test needs no retraining; its
-  ``episodes_to_revalidate`` is 0 (τ = 0 typically, which removes only silent neurons).
+  ``episodes_to_revalidate`` is 0. τ = 0 removes only silent neurons and leaves the
+  successes unchanged, so it needs retraining exactly when the network before the
+  reduction already misses 279 on these fixed goals (measured: the two 48-wide networks
+  passed their training validation but score 275 and 265 here, and retrained for 448
+  and 1,600 episodes).
 * Otherwise a fresh ``ReachTraining`` of one network with ``hidden_widths`` = the reduced
   widths starts from the reduced weights (``initial_state``) with an empty replay memory
   and new Adam moments. Exploration starts at the *end* temperature
