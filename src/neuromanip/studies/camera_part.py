@@ -188,7 +188,8 @@ def run(out: Path, scale: str, executor: Any) -> PartReport:
         out / "run" / "figures",
         wall_s=time.perf_counter() - start,
         sample_sizes=f"{r.get('poses', 0)} random poses × 12 angles per condition; "
-        f"closed loop: {hands} hand(s) × 8 joints per desired angle and source",
+        f"closed loop: {hands} hand(s) per protocol and source ({hands * 8} joints per "
+        f"desired angle with all fingers, {hands * 2} with one finger per hand)",
         config={"scale": scale, "study": to_jsonable(config_for(scale))},
         extra_rows=fig11_rows(r),
     )
