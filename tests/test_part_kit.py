@@ -3,7 +3,7 @@
 import math
 from pathlib import Path
 
-from neuromanip.studies.part_kit import Claim, figures, flat, number, rows, verdict
+from neuromanip.studies.part_kit import Claim, figures, flat, number, range_row, rows, verdict
 
 
 def test_goal_rules_meet_or_miss() -> None:
@@ -40,3 +40,11 @@ def test_figures_and_flat_results(tmp_path: Path) -> None:
     assert [(f.png.name, f.caption) for f in found] == [("a.png", "first")]
     merged = flat("sma", {"x": 1.5, "paper_x": 2.0, "table": [1, 2], "ok": True})
     assert merged == {"sma_x": 1.5, "sma_ok": True}
+
+
+def test_range_row_meets_only_inside_the_papers_range() -> None:
+    paper = {"min_deg": 47, "max_deg": 52}
+    inside = range_row("desired 50", paper, 49.6, 50.4)
+    assert (inside.paper, inside.ours, inside.verdict) == ("47…52", "49.6…50.4", "meets")
+    assert range_row("desired 50", paper, 46.9, 50.0).verdict == "misses"
+    assert range_row("desired 15", None, 14.0, 16.0).paper == "—"

@@ -10,7 +10,7 @@ from typing import Any
 
 from neuromanip.report import PartReport, Row
 from neuromanip.runs import to_jsonable
-from neuromanip.studies.part_kit import Claim, StudyPart
+from neuromanip.studies.part_kit import Claim, StudyPart, range_row
 
 SEED_FILE = "002_adf472c7f836cf6d.txt"
 # Single-core seconds on this project's 2-core reference machine (quick: measured 46 s
@@ -164,17 +164,9 @@ def _rows(results: dict[str, Any], paper: dict[Any, Any], tag: str, label: str) 
     out = []
     for source in ("camera", "noisy_truth", "truth"):
         for row in results.get(f"closed_loop_{tag}table_{source}", []):
-            ref = paper.get(row["desired_deg"])
-            lo, hi = row["min_deg"], row["max_deg"]
-            within = ref is not None and ref["min_deg"] <= lo and hi <= ref["max_deg"]
-            out.append(
-                Row(
-                    f"Fig. 11, {label}, via {source}: desired {row['desired_deg']:.0f}°, min…max",
-                    f"{ref['min_deg']}…{ref['max_deg']}" if ref else "—",
-                    f"{lo:.1f}…{hi:.1f}",
-                    "meets" if within else "misses",
-                )
-            )
+            desired = row["desired_deg"]
+            quantity = f"Fig. 11, {label}, via {source}: desired {desired:.0f}°, min…max"
+            out.append(range_row(quantity, paper.get(desired), row["min_deg"], row["max_deg"]))
     return out
 
 

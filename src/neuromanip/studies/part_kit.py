@@ -74,6 +74,14 @@ def rows(results: dict[str, Any], claims: Sequence[Claim]) -> list[Row]:
     return out
 
 
+def range_row(quantity: str, paper: dict[str, Any] | None, lo: float, hi: float) -> Row:
+    """A measured min…max beside the paper's (``paper`` has ``min_deg``/``max_deg``, or is
+    None); it meets when ours lies inside the paper's range."""
+    within = paper is not None and paper["min_deg"] <= lo and hi <= paper["max_deg"]
+    paper_text = f"{paper['min_deg']}…{paper['max_deg']}" if paper else "—"
+    return Row(quantity, paper_text, f"{lo:.1f}…{hi:.1f}", "meets" if within else "misses")
+
+
 def figures(folder: Path, captions: dict[str, str]) -> list[Figure]:
     """The PNG figures ``folder/<stem>.png`` that exist, with their captions."""
     return [

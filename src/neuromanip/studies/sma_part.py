@@ -9,7 +9,7 @@ from typing import Any
 
 from neuromanip.report import PartReport, Row
 from neuromanip.runs import to_jsonable
-from neuromanip.studies.part_kit import Claim, StudyPart, number
+from neuromanip.studies.part_kit import Claim, StudyPart, number, range_row
 
 SEED_FILE = "002_adf472c7f836cf6d.txt"
 # Single-core seconds on this project's 2-core reference machine.
@@ -104,18 +104,9 @@ def fig11_rows(results: dict[str, Any]) -> list[Row]:
     for desired, cells in sorted(ours.items()):
         lo = min(c["min_deg"] for c in cells)
         hi = max(c["max_deg"] for c in cells)
-        ref = paper.get(desired)
-        paper_text = f"{ref['min_deg']}…{ref['max_deg']}" if ref else "—"
         ambients = ", ".join(f"{c['ambient_c']:.0f}" for c in cells)
-        within = ref is not None and ref["min_deg"] <= lo and hi <= ref["max_deg"]
-        out.append(
-            Row(
-                f"Fig. 11: desired {desired:.0f}°, measured min…max (ambient {ambients} °C)",
-                paper_text,
-                f"{lo:.1f}…{hi:.1f}",
-                "meets" if within else "misses",
-            )
-        )
+        label = f"Fig. 11: desired {desired:.0f}°, measured min…max (ambient {ambients} °C)"
+        out.append(range_row(label, paper.get(desired), lo, hi))
     return out
 
 
