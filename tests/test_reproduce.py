@@ -61,6 +61,9 @@ def test_report_and_merged_results_are_written(smoke_run: Path) -> None:
     merged = json.loads((smoke_run / "results.json").read_text())
     assert {"reach_n2_validated_fraction", "reach_n3_wall_s", "total_wall_s"} <= set(merged)
     assert {f"{name}_wall_s" for name in SMOKE_PARTS} <= set(merged)
+    saved = [json.loads((smoke_run / n / "part.json").read_text()) for n in SMOKE_PARTS]
+    table = [ln for ln in (smoke_run / "summary.md").read_text().splitlines() if ln[:2] == "| "]
+    assert len(table) == 1 + sum(len(s["report"]["rows"]) for s in saved)  # header + rows
 
 
 def test_rerun_reuses_the_finished_part(smoke_run: Path) -> None:

@@ -150,9 +150,26 @@ def render_report(parts: Sequence[PartReport], *, scale: str, total_wall_s: floa
     )
 
 
+def render_summary_markdown(parts: Sequence[PartReport], *, scale: str, total_wall_s: float) -> str:
+    """The ours-vs-paper rows of every part as one Markdown table (for READMEs, issues)."""
+    lines = [
+        f"Scale {scale}, total wall time {total_wall_s:.0f} s.",
+        "",
+        "| part | quantity | paper | ours | mark |",
+        "|---|---|---|---|---|",
+    ]
+    for p in parts:
+        for r in p.rows:
+            cells = [p.name, r.quantity, r.paper, r.ours, MARKS[r.verdict]]
+            lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write_report(
     path: str | Path, parts: Sequence[PartReport], *, scale: str, total_wall_s: float
 ) -> None:
     """Write the report page atomically."""
     page = render_report(parts, scale=scale, total_wall_s=total_wall_s)
     atomic_write_bytes(path, page.encode("utf-8"))
+    summary = render_summary_markdown(parts, scale=scale, total_wall_s=total_wall_s)
+    atomic_write_bytes(Path(path).with_name("summary.md"), summary.encode("utf-8"))
