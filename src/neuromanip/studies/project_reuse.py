@@ -234,7 +234,10 @@ def run_reuse(
             initial_state=state,
         )
         trained = training.run()
-    return _summary(config, cell, layers, donor, trained, source.ids[donor_index])
+    summary = _summary(config, cell, layers, donor, trained, source.ids[donor_index])
+    # The validation curves: informative also when every run is censored at the budget.
+    summary.update({f"curve_{k}": v for k, v in reuse_progress(out, config).items()})
+    return summary
 
 
 def _donor_index(source: ArmNetworks) -> int:
@@ -353,4 +356,9 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
         result[f"{condition}_mean_successes_over_training"] = float(
             table[:, c * seeds : (c + 1) * seeds].mean()
         )
+    scratch = table[-1, :seeds]
+    for c, condition in enumerate(CONDITIONS[1:], start=1):
+        lo, hi, p = _welch(table[-1, c * seeds : (c + 1) * seeds], scratch)
+        result[f"{condition}_minus_scratch_last_successes_welch_ci95"] = [lo, hi]
+        result[f"{condition}_minus_scratch_last_successes_welch_p"] = p
     return result
