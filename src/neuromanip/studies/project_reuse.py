@@ -361,4 +361,8 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
         lo, hi, p = _welch(table[-1, c * seeds : (c + 1) * seeds], scratch)
         result[f"{condition}_minus_scratch_last_successes_welch_ci95"] = [lo, hi]
         result[f"{condition}_minus_scratch_last_successes_welch_p"] = p
+        auc = table[:, c * seeds : (c + 1) * seeds].mean(axis=0)
+        lo, hi, p = _welch(auc, table[:, :seeds].mean(axis=0))
+        result[f"{condition}_minus_scratch_mean_successes_welch_ci95"] = [lo, hi]
+        result[f"{condition}_minus_scratch_mean_successes_welch_p"] = p
     return result
