@@ -45,12 +45,17 @@ PART = StudyPart(
     seed=reach_part.SEED_FILE,
     claims=(
         Claim(
-            "reflexive_linear_normalized_error_mean",
-            "a network onto itself: normalised error Ē (Eq. 6)",
+            "reflexive_greedy_normalized_error_mean",
+            "a network onto itself, greedy: normalised error Ē (Eq. 6)",
             "0",
             0.0,
             "at_most",
-            tol=0.05,
+            tol=1e-9,
+        ),
+        Claim(
+            "reflexive_linear_normalized_error_mean",
+            "a network onto itself, linear (λ = 50 shrinks P): Ē",
+            "0 (stated for the exact map)",
         ),
         Claim("linear_3_3_normalized_error_mean", "3-3 linear mapping: Ē", "≈ 0.3 (Fig. 6B)"),
         Claim("linear_3_3_coverage_mean", "3-3 linear mapping: coverage C (Eq. 8)", "Fig. 6B"),
