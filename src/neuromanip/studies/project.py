@@ -45,7 +45,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import shutil
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -256,29 +255,6 @@ def prune_folder(out: Path, n_joints: int) -> Path:
     return out / "prune" / f"n{n_joints}"
 
 
-def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -> bool:
-    """Copy a finished ``ReachTraining`` run (results.json, config.json, policies/) into
-    ``target`` when its configuration equals (arm, dqn) and ``target`` has none yet.
-
-    Used to reuse the networks of ``reproduce``'s reach part; returns whether it copied.
-    """
-    if (target / "results.json").exists() or not (source / "results.json").exists():
-        return False
-    try:
-        saved = json.loads((source / "config.json").read_text())
-    except (OSError, json.JSONDecodeError):
-        return False
-    wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
-    if saved != wanted:
-        return False
-    (target / "policies").mkdir(parents=True, exist_ok=True)
-    for m in range(dqn.networks):
-        shutil.copy2(source / "policies" / f"net{m}.safetensors", target / "policies")
-    shutil.copy2(source / "config.json", target / "config.json")
-    atomic_write_json(target / "results.json", json.loads((source / "results.json").read_text()))
-    return True
-
-
 def arm_networks(
     out: Path,
     config: ProjectConfig,
@@ -291,17 +267,15 @@ def arm_networks(
     arm = config.arm_config(n_joints)
     dqn = config.dqn_config(n_joints)
     folder = prune_folder(out, n_joints)
-    # The study claims its folder first (study.json); then the training can be adopted.
     study = PruneStudy(
         arm,
         dqn,
         config.prune_config(),
         folder,
         resume=True,
+        trained=trained,
         log=log,
     )
-    if trained is not None:
-        adopt_training(Path(trained), folder / "train", arm, dqn)
     results = study.run(figures=False)
     ids = [int(m) for m in results["networks_pruned"]]
     last = config.prune_steps - 1

@@ -103,7 +103,7 @@ from neuromanip.rl.validation import (
 from neuromanip.runs import atomic_write_json, open_run_folder, to_jsonable
 from neuromanip.sim.planar_arm import ArmConfig
 from neuromanip.studies import prune_figures
-from neuromanip.studies.reach import ReachTraining
+from neuromanip.studies.reach import ReachTraining, adopt_training
 
 #: τ values of the Figure 4A sweep (the seed's range 0 … 0.4 in steps of 0.05).
 SWEEP_TAUS: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(9))
@@ -211,8 +211,11 @@ class PruneStudy:
         *,
         resume: bool = False,
         checkpoint_every_s: float = 30.0,
+        trained: str | Path | None = None,
         log: Callable[[str], None] | None = None,
     ) -> None:
+        """``trained``: a finished ``ReachTraining`` folder of the same arm and DQN
+        configuration whose networks this study adopts instead of training its own."""
         self.arm = arm
         self.dqn = dqn
         self.prune = prune
@@ -223,6 +226,10 @@ class PruneStudy:
         """Training runs started by this object (initial training and retrainings); a
         rerun that reuses every finished part starts none."""
         self._prepare(resume)
+        # Only after the study has claimed its folder (study.json): a folder holding
+        # anything else is refused by _prepare.
+        if trained is not None:
+            adopt_training(Path(trained), self.out / "train", arm, dqn)
 
     # -- run folder -----------------------------------------------------------------------
     @property

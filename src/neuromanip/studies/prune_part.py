@@ -80,7 +80,6 @@ def prune_piece(out_dir: str, train_dir: str, scale: str) -> dict[str, Any]:
     """Prune (or resume) the reach part's networks at ``scale``; returns results.json."""
     from neuromanip.rl.dqn import DQNConfig
     from neuromanip.sim.planar_arm import ArmConfig
-    from neuromanip.studies.project import adopt_training
     from neuromanip.studies.prune import PruneConfig, PruneStudy
 
     reach = reach_part.SCALES[scale]
@@ -89,11 +88,15 @@ def prune_piece(out_dir: str, train_dir: str, scale: str) -> dict[str, Any]:
         width=reach["width"], networks=reach["networks"], seed=SEED, **reach.get("dqn", {})
     )
     out = Path(out_dir)
-    study = PruneStudy(
-        arm, dqn, PruneConfig(**SCALES[scale]), out, resume=(out / "study.json").exists()
-    )
     # The reach part trained these networks already (transfer tests aside, same config).
-    adopt_training(Path(train_dir), out / "train", arm, dqn)
+    study = PruneStudy(
+        arm,
+        dqn,
+        PruneConfig(**SCALES[scale]),
+        out,
+        resume=(out / "study.json").exists(),
+        trained=train_dir,
+    )
     return study.run()
 
 

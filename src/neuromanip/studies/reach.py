@@ -14,6 +14,8 @@ Run folder layout::
 from __future__ import annotations
 
 import dataclasses
+import json
+import shutil
 import time
 from pathlib import Path
 from typing import Any
@@ -264,3 +266,27 @@ class ReachTraining:
         ax.set_title(f"{self.arm.n_joints}-joint arm, width {self.dqn.width}")
         ax.set_ylim(0, 1)
         save_figure(fig, self.out / "figures" / "learning_curve")
+
+
+def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -> bool:
+    """Copy a finished ``ReachTraining`` run (results.json, config.json, policies/) into
+    ``target`` when its configuration equals (arm, dqn) and ``target`` has none yet.
+
+    Used to reuse the networks of ``reproduce``'s reach part (``PruneStudy(trained=...)``);
+    returns whether it copied.
+    """
+    if (target / "results.json").exists() or not (source / "results.json").exists():
+        return False
+    try:
+        saved = json.loads((source / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return False
+    wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
+    if saved != wanted:
+        return False
+    (target / "policies").mkdir(parents=True, exist_ok=True)
+    for m in range(dqn.networks):
+        shutil.copy2(source / "policies" / f"net{m}.safetensors", target / "policies")
+    shutil.copy2(source / "config.json", target / "config.json")
+    atomic_write_json(target / "results.json", json.loads((source / "results.json").read_text()))
+    return True
