@@ -65,15 +65,10 @@ PART = StudyPart(
 )
 
 
-def run_piece(out_dir: str, scale: str) -> dict[str, Any]:
-    """The tele study's sessions at ``scale`` (the study's own piece function)."""
-    from neuromanip.studies.tele import run_piece as tele_piece
-
-    return tele_piece(out_dir, scale)
-
-
 def run(out: Path, scale: str, executor: Any) -> PartReport:
     """The replayed operator sessions as one piece."""
+    from neuromanip.studies.tele import run_piece  # the study's own piece function
+
     start = time.perf_counter()
     (r,) = executor.map(run_piece, [{"out_dir": str(out / "run"), "scale": scale}])
     seconds = r.get("scenario_s", 0.0)
