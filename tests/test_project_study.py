@@ -31,6 +31,7 @@ from neuromanip.studies.project_reuse import (
     _t_interval,
     _welch,
     choose_layers,
+    logrank_p,
     reuse_progress,
     transplant,
 )
@@ -148,6 +149,17 @@ def _smoke(**overrides: object) -> ProjectConfig:
     return ProjectConfig(**base)  # type: ignore[arg-type]
 
 
+def test_logrank_matches_hand_computation_with_censored_runs() -> None:
+    # x passes at 10 and 20, one run censored at the budget 30; no run of y passes.
+    # t = 10: 6 at risk, 3 of x, 1 pass: E_x = 1/2, V = 1/2 * 1/2 * 5/5 = 1/4.
+    # t = 20: 5 at risk, 2 of x, 1 pass: E_x = 2/5, V = 2/5 * 3/5 * 4/4 = 6/25.
+    # Z = (2 - 0.9) / sqrt(0.49) = 11/7, two-sided p = 2 (1 - Phi(11/7)).
+    p = logrank_p([10, 20, None], [None, None, None], 30)
+    assert p == pytest.approx(2.0 * stats.norm.sf(11.0 / 7.0), rel=1e-12)
+    assert logrank_p([10, 20, None], [10, 20, None], 30) == pytest.approx(1.0)
+    assert logrank_p([None, None], [None], 30) is None
+
+
 def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     out = tmp_path / "study"
     config = _smoke()
@@ -164,6 +176,10 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     assert progress["validations"] >= 1 and len(progress["best_episodes_to_validate"]) == 2
     figures = {p.name for p in (out / "figures").iterdir()}
     assert {"fig6b_mappings.png", "fig7_layer_projections.svg", "reuse_cka.png"} <= figures
+    assert "reuse_curves.png" in figures
+    assert len(progress["curve_episodes"]) == len(progress["all_validated_curve"])
+    fraction = saved["reuse"]["best_validated_fraction"]
+    assert fraction == 1.0 - saved["reuse"]["best_censored"] / 2
     stamps = {p: p.stat().st_mtime_ns for p in (out / "mappings").iterdir()}
     again = run_study(out, config, figures=False)
     assert {p: p.stat().st_mtime_ns for p in (out / "mappings").iterdir()} == stamps

@@ -205,6 +205,8 @@ def reuse(results: dict[str, Any], folder: Path) -> list[Path]:
             fontsize=9,
         )
         paths += save_figure(fig, folder / "reuse_episodes")
+    if "curve_curve_episodes" in data:
+        paths += _reuse_curves(data, folder / "reuse_curves")
     cell = results["cells"].get(f"{data.get('source_joints')}-{data.get('target_joints')}")
     if cell and cell.get("layer_cka") is not None:
         fig, ax = plt.subplots(figsize=(5, 4), layout="constrained")
@@ -219,6 +221,38 @@ def reuse(results: dict[str, Any], folder: Path) -> list[Path]:
         ax.legend(fontsize=8)
         paths += save_figure(fig, folder / "reuse_cka")
     return paths
+
+
+def _reuse_curves(data: dict[str, Any], stem: Path) -> list[Path]:
+    """Fraction of runs validated (the empirical Kaplan-Meier curve; every censoring is at
+    the budget) and mean validation successes against training episodes, per condition."""
+    from neuromanip.rl.validation import required_successes
+    from neuromanip.studies.project_reuse import CONDITIONS
+
+    plt = _plt()
+    episodes = np.asarray(data["curve_curve_episodes"], dtype=np.float64)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for c in CONDITIONS:
+        label = {
+            "best": f"best (layer {data['best_layer']})",
+            "worst": f"worst (layer {data['worst_layer']})",
+            "all": "all hidden",
+        }.get(c, c)
+        left.step(episodes, data[f"curve_{c}_validated_curve"], where="post", label=label)
+        right.plot(episodes, data[f"curve_{c}_successes_curve"], label=label, lw=1)
+    left.set_xlabel("training episodes per network")
+    left.set_ylabel(f"fraction of {data['seeds']} runs validated")
+    left.set_ylim(-0.02, 1.02)
+    right.axhline(required_successes(), color="k", lw=0.8, ls="--", label="pass")
+    right.set_xlabel("training episodes per network")
+    right.set_ylabel("mean validation successes (of 300)")
+    right.legend(fontsize=8)
+    fig.suptitle(
+        f"Reuse: {data['target_joints']}-joint networks with layers of a "
+        f"{data['source_joints']}-joint network, budget {data['budget_episodes']:,} episodes",
+        fontsize=10,
+    )
+    return save_figure(fig, stem)
 
 
 def draw_all(results: dict[str, Any], folder: Path) -> list[Path]:

@@ -69,6 +69,8 @@ PART = StudyPart(
         "fig6d_transforms": "Figure 6D: naive vs balanced input transform.",
         "fig7_layer_projections": "Figure 7: mean layer-wise projections (Eq. 9).",
         "reuse_episodes": "Beyond the paper: episodes to validate with reused layers.",
+        "reuse_curves": "Beyond the paper: runs validated and validation successes "
+        "against training episodes, per reuse condition.",
         "reuse_cka": "Beyond the paper: linear CKA against the projection metrics.",
     },
 )

@@ -25,7 +25,13 @@ start from layers of a pruned network trained on the ``reuse_source_joints`` arm
   counts as the budget (a lower bound) and is reported as censored.
 * Statistics: per condition the mean episodes-to-validate with a 95 % t interval; the
   difference to scratch with a Welch t interval and a percentile bootstrap interval
-  (10,000 resamples, seeded).
+  (10,000 resamples, seeded). Every censored run is censored at the same budget τ, so
+  this mean of min(T, τ) is the restricted mean time to validation at τ, i.e. the area
+  under the Kaplan–Meier curve (no other estimator of it is needed); it is a lower bound
+  of the unrestricted mean. Beside it: the fraction validated by the budget with its
+  Clopper–Pearson interval, and the log-rank test against scratch
+  (``scipy.stats.logrank`` on right-censored data), which uses the order of the passes
+  and does not pretend a censored run passed at the budget.
 
 Linear CKA of the same layer pairs (mean over the source → target mappings) is compared
 with the projection metrics by Spearman rank correlation over all 36 layer pairs and
@@ -137,6 +143,24 @@ def _bootstrap(x: np.ndarray, y: np.ndarray, seed: int) -> tuple[float | None, f
     ).mean(axis=1)
     lo, hi = np.percentile(diffs, [2.5, 97.5])
     return float(lo), float(hi)
+
+
+def censored_episodes(raw: list[int | None], budget_episodes: int) -> stats.CensoredData:
+    """Episodes-to-validate as right-censored data: None (never passed) is censored at
+    the budget shared by every run."""
+    passed = [float(e) for e in raw if e is not None]
+    return stats.CensoredData(
+        uncensored=passed, right=[float(budget_episodes)] * (len(raw) - len(passed))
+    )
+
+
+def logrank_p(x: list[int | None], y: list[int | None], budget_episodes: int) -> float | None:
+    """Two-sided log-rank p value of two conditions' episodes-to-validate (None: censored
+    at the budget); None when no run of either passed (the test is then undefined)."""
+    if all(e is None for e in [*x, *y]):
+        return None
+    data = (censored_episodes(v, budget_episodes) for v in (x, y))
+    return float(stats.logrank(*data).pvalue)
 
 
 def _spearman(x: np.ndarray, y: np.ndarray) -> dict[str, float | int | None]:
@@ -284,6 +308,11 @@ def _summary(
         lo, hi = _t_interval(arr)
         result[f"{condition}_episodes"] = [None if e is None else int(e) for e in raw]
         result[f"{condition}_censored"] = int(sum(e is None for e in raw))
+        passed = len(raw) - result[f"{condition}_censored"]
+        interval = stats.binomtest(passed, len(raw)).proportion_ci()
+        result[f"{condition}_validated_fraction"] = passed / len(raw)
+        result[f"{condition}_validated_fraction_ci95_low"] = float(interval.low)
+        result[f"{condition}_validated_fraction_ci95_high"] = float(interval.high)
         result[f"{condition}_episodes_mean"] = float(arr.mean())
         result[f"{condition}_episodes_ci95_low"] = lo
         result[f"{condition}_episodes_ci95_high"] = hi
@@ -300,6 +329,9 @@ def _summary(
         result[f"{condition}_minus_scratch_welch_p"] = p
         result[f"{condition}_minus_scratch_bootstrap_ci95_low"] = b_lo
         result[f"{condition}_minus_scratch_bootstrap_ci95_high"] = b_hi
+        result[f"{condition}_vs_scratch_logrank_p"] = logrank_p(
+            result[f"{condition}_episodes"], result["scratch_episodes"], budget
+        )
     agreement = cka_agreement(cell)
     result.update(agreement)
     for key in (
@@ -355,6 +387,17 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
         # Area under the validation curve (mean successes over all validations so far).
         result[f"{condition}_mean_successes_over_training"] = float(
             table[:, c * seeds : (c + 1) * seeds].mean()
+        )
+    # Learning curves for the figure, at most ~250 validations (every k-th and the last).
+    rows = np.unique(np.r_[np.arange(0, len(lines), max(1, len(lines) // 250)), len(lines) - 1])
+    result["curve_episodes"] = episodes[rows].tolist()
+    for c, condition in enumerate(CONDITIONS):
+        block = table[rows, c * seeds : (c + 1) * seeds]
+        result[f"{condition}_successes_curve"] = block.mean(axis=1).tolist()
+        result[f"{condition}_validated_curve"] = (
+            np.maximum.accumulate(passed[:, c * seeds : (c + 1) * seeds], axis=0)[rows]
+            .mean(axis=1)
+            .tolist()
         )
     scratch = table[-1, :seeds]
     for c, condition in enumerate(CONDITIONS[1:], start=1):
