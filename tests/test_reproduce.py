@@ -14,7 +14,7 @@ from neuromanip.cli import app
 from neuromanip.executors import LocalExecutor, RayExecutor, make_executor
 from neuromanip.runs import load_checkpoint
 from neuromanip.studies import reach_part
-from neuromanip.studies.reproduce import PARTS, parse_only, reproduce
+from neuromanip.studies.reproduce import PARTS, _critical_path_s, parse_only, reproduce
 
 CHROMIUM = shutil.which("chromium")
 FLAGS = [
@@ -140,3 +140,13 @@ def test_local_and_ray_executors_give_identical_results(tmp_path: Path) -> None:
         wb, _ = load_checkpoint(tmp_path / "ray" / f"n{n}" / "policies" / "net0.safetensors")
         assert wa.keys() == wb.keys()
         assert all(torch.equal(wa[k], wb[k]) for k in wa)
+
+
+def test_critical_path_priorities_follow_the_parts_that_wait() -> None:
+    est = {n: PARTS[n].estimates_s["quick"] for n in PARTS}
+    tail = _critical_path_s(list(PARTS), "quick")
+    # prune and project wait on reach: reach's priority is its own estimate plus the longer.
+    assert tail["reach"] == est["reach"] + max(est["prune"], est["project"])
+    assert tail["prune"] == est["prune"] and tail["grasp"] == est["grasp"]
+    assert max(tail, key=tail.__getitem__) == "reach"
+    assert _critical_path_s(["grasp", "sma"], "quick") == {"grasp": est["grasp"], "sma": est["sma"]}

@@ -7,11 +7,14 @@ torch thread), so both executors return identical results for the same pieces.
 
 from __future__ import annotations
 
+import functools
+import heapq
+import itertools
 import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
 from typing import Any, Literal
 
 from neuromanip.errors import UserError
@@ -25,34 +28,65 @@ class LocalExecutor:
 
     The pool lives as long as the executor, so several parts that call ``map`` at the same
     time (from threads) share it and never run more than ``workers`` pieces at once: each
-    piece gets a core, which keeps the timings a part measures honest. Workers are started
-    with ``forkserver`` (never ``fork``): the caller may be running threads.
+    piece gets a core, which keeps the timings a part measures honest. Pieces wait in a
+    queue in front of the pool and the next free core takes the waiting piece of highest
+    ``priority`` (first come first served among equals; a running piece is never
+    stopped), so ``reproduce`` can run the critical path first. Workers are started with
+    ``forkserver`` (never ``fork``): the caller may be running threads.
     """
 
     def __init__(self, workers: int | None = None) -> None:
         self.workers = workers or max(1, os.cpu_count() or 1)
         self._pool: ProcessPoolExecutor | None = None
-        self._lock = threading.Lock()
+        # Re-entrant: a job that is already done runs its callback inside submit().
+        self._lock = threading.RLock()
+        self._waiting: list[tuple[float, int, Callable[..., Any], dict[str, Any], Future[Any]]]
+        self._waiting = []
+        self._order = itertools.count()
+        self._running = 0
 
     @property
     def slots(self) -> int:
         """How many pieces can run at the same time."""
         return self.workers
 
-    def _shared_pool(self) -> ProcessPoolExecutor:
-        with self._lock:
-            if self._pool is None:
-                context = multiprocessing.get_context("forkserver")
-                self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
-            return self._pool
-
-    def map(self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]]) -> list[Any]:
-        """``[fn(**p) for p in pieces]``, in parallel, results in input order."""
+    def map(
+        self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]], *, priority: float = 0.0
+    ) -> list[Any]:
+        """``[fn(**p) for p in pieces]``, in parallel, results in input order; waiting
+        pieces of a higher ``priority`` start first."""
         if self.workers == 1:
             return [fn(**p) for p in pieces]
-        pool = self._shared_pool()
-        futures = [pool.submit(fn, **p) for p in pieces]
+        futures: list[Future[Any]] = []
+        with self._lock:
+            for piece in pieces:
+                future: Future[Any] = Future()
+                heapq.heappush(self._waiting, (-priority, next(self._order), fn, piece, future))
+                futures.append(future)
+            self._start_waiting()
         return [f.result() for f in futures]
+
+    def _start_waiting(self) -> None:
+        """Hand waiting pieces to free workers (called with the lock held)."""
+        if self._pool is None:
+            context = multiprocessing.get_context("forkserver")
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=context)
+        while self._waiting and self._running < self.workers:
+            _, _, fn, piece, future = heapq.heappop(self._waiting)
+            self._running += 1
+            job = self._pool.submit(fn, **piece)
+            job.add_done_callback(functools.partial(self._finished, future=future))
+
+    def _finished(self, job: Future[Any], future: Future[Any]) -> None:
+        with self._lock:
+            self._running -= 1
+            if self._pool is not None:
+                self._start_waiting()
+        error = job.exception()
+        if error is not None:
+            future.set_exception(error)
+        else:
+            future.set_result(job.result())
 
     def close(self) -> None:
         """Shut the worker processes down."""
@@ -60,6 +94,24 @@ class LocalExecutor:
             if self._pool is not None:
                 self._pool.shutdown()
                 self._pool = None
+
+
+class Prioritised:
+    """An executor whose ``map`` gives every piece the same ``priority`` (what a part of
+    ``reproduce`` receives; executors without priorities ignore it)."""
+
+    def __init__(self, executor: Any, priority: float) -> None:
+        self.executor = executor
+        self.priority = priority
+
+    @property
+    def slots(self) -> int:
+        """The wrapped executor's slots."""
+        return int(getattr(self.executor, "slots", 1))
+
+    def map(self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]]) -> list[Any]:
+        """The wrapped executor's ``map`` at this priority."""
+        return list(self.executor.map(fn, pieces, priority=self.priority))
 
 
 class RayExecutor:
@@ -91,8 +143,11 @@ class RayExecutor:
         """How many pieces the Ray cluster can run at the same time (its CPUs)."""
         return max(1, int(self._ray.cluster_resources().get("CPU", 1)))
 
-    def map(self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]]) -> list[Any]:
-        """``[fn(**p) for p in pieces]`` as Ray tasks, results in input order."""
+    def map(
+        self, fn: Callable[..., Any], pieces: Sequence[dict[str, Any]], *, priority: float = 0.0
+    ) -> list[Any]:
+        """``[fn(**p) for p in pieces]`` as Ray tasks, results in input order (Ray's own
+        scheduler orders them; ``priority`` is accepted and not used)."""
         remote = self._ray.remote(num_cpus=1)(_call)
         return list(self._ray.get([remote.remote(fn, p) for p in pieces]))
 

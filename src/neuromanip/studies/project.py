@@ -113,8 +113,8 @@ class ProjectConfig:
     reuse: bool = knob(True, "run the layer-reuse experiment (beyond the paper)")
     reuse_target_joints: int = knob(3, "arm trained with reused layers")
     reuse_source_joints: int = knob(4, "arm whose pruned network donates the layers")
-    reuse_seeds: int = knob(5, "training seeds per reuse condition")
-    reuse_budget_episodes: int = knob(40_000, "training episodes before a reuse run is censored")
+    reuse_seeds: int = knob(6, "training seeds per reuse condition")
+    reuse_budget_episodes: int = knob(100_000, "training episodes before a reuse run is censored")
     arm_networks: tuple[tuple[int, int], ...] = knob(
         (), "(joints, M) pairs: a different network count for single arms"
     )

@@ -7,8 +7,10 @@ resume their pieces from checkpoints.
 
 Parts run at the same time when they do not depend on each other (a thread per part),
 and all their pieces share the executor's slots, so a 2-core machine never runs more
-than two pieces at once. A part that needs another (pruning needs the trained reaching
-networks) starts when that one has finished, and reads its folder, a sibling of its own.
+than two pieces at once; a waiting piece of a part on a longer chain of estimated work
+(the reach part, which prune and project wait on) takes the next free slot first.
+A part that needs another (pruning needs the trained reaching networks) starts when
+that one has finished, and reads its folder, a sibling of its own.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import Any
 
 from neuromanip.config import config_hash
 from neuromanip.errors import UserError
+from neuromanip.executors import Prioritised
 from neuromanip.report import Figure, PartReport, Row, write_report
 from neuromanip.runs import atomic_write_json, to_jsonable
 from neuromanip.studies import (
@@ -146,13 +149,15 @@ def _schedule(
         for name in names:  # dependency order is report order
             done[name] = _run_part(name, out, scale, executor, log, progress)
         return done
+    priority = _critical_path_s(names, scale)
     running: dict[Future[PartReport], str] = {}
     waiting = list(names)
     with ThreadPoolExecutor(max_workers=len(names)) as threads:
         while waiting or running:
             for name in [n for n in waiting if all(d in done for d in PARTS[n].needs)]:
                 waiting.remove(name)
-                job = threads.submit(_run_part, name, out, scale, executor, log, progress)
+                view = Prioritised(executor, priority[name])  # the critical path first
+                job = threads.submit(_run_part, name, out, scale, view, log, progress)
                 running[job] = name
             if not running:
                 blocked = ", ".join(waiting)
@@ -191,6 +196,16 @@ def reproduce(
     atomic_write_json(out / "results.json", to_jsonable(merged))
     write_report(out / "report.html", reports, scale=scale, total_wall_s=total)
     return {"results": merged, "reports": reports}
+
+
+def _critical_path_s(names: list[str], scale: str) -> dict[str, float]:
+    """Per part, the estimated seconds from its start to the end of the longest chain of
+    parts that wait on it (itself included): the pieces' priority."""
+    tail: dict[str, float] = {}
+    for n in reversed(names):  # report order is dependency order
+        after = [tail[m] for m in names if n in PARTS[m].needs and m in tail]
+        tail[n] = PARTS[n].estimates_s[scale] + max(after, default=0.0)
+    return tail
 
 
 def _estimate_s(names: list[str], scale: str, slots: int) -> float:
