@@ -467,3 +467,24 @@ def test_edge_global_share_shifts_every_angle_alike(network: str) -> None:
     after = ctrl.edges(far)
     np.testing.assert_allclose(after[0, 3], before[0, 3] + 0.01 + 0.025, atol=1e-12)
     np.testing.assert_allclose(np.delete(after[0], 3, 0), np.delete(before[0], 3, 0) + 0.01)
+
+
+def test_reading_median_equals_feeding_the_hand_computed_medians() -> None:
+    """k = 3: the controller acts on median(r[t-2], r[t-1], r[t]) (the mean of the two
+    readings at the second tick, the reading itself at the first and after a reset)."""
+    rng = np.random.default_rng(5)
+    readings = np.radians(rng.uniform(0.0, 60.0, (40, 1, 8)))
+    filtered, plain = _controller(reading_median_ticks=3), _controller()
+    for ctrl in (filtered, plain):
+        ctrl.set_reference(np.full((1, 8), 30 * DEG), readings[0])
+    for _ in range(2):
+        for t in range(len(readings)):
+            window = readings[max(0, t - 2) : t + 1]
+            d3 = filtered.step(readings[t])
+            d1 = plain.step(np.median(window, axis=0))
+            np.testing.assert_array_equal(d3, d1)
+        for ctrl in (filtered, plain):
+            ctrl.reset()
+            ctrl.set_reference(np.full((1, 8), 30 * DEG), readings[0])
+    with pytest.raises(UserError, match="reading_median_ticks"):
+        PWMConfig(reading_median_ticks=0)

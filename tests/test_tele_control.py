@@ -156,6 +156,12 @@ def test_controller_state_from_an_sma_checkpoint(tmp_path: Path) -> None:
     # a 25 Hz slave: the stored controller at the slave's period
     slow = PWMDutyController(hand, control_hz=25.0, state_path=tmp_path / "train.safetensors")
     assert slow.pwm.config.control_period_s == pytest.approx(0.04)
+    # camera feedback: the stored controller with the noisy-sensor settings on top
+    seen = make_controller(hand, state_path=str(tmp_path / "train.safetensors"), noisy_sensor=True)
+    assert isinstance(seen, PWMDutyController)
+    assert seen.pwm.config == dataclasses.replace(
+        config, control_period_s=0.02, reading_median_ticks=3, onset_deg=1.0, drift_deg=1.0
+    )
 
 
 def test_controller_choices_and_bad_states(tmp_path: Path) -> None:

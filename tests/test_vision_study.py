@@ -23,7 +23,12 @@ from neuromanip.studies.camera import (
     random_poses,
     run_camera_study,
 )
-from neuromanip.studies.camera_loop import ClosedLoopConfig, protocol_segments, run_closed_loop
+from neuromanip.studies.camera_loop import (
+    SOURCES,
+    ClosedLoopConfig,
+    protocol_segments,
+    run_closed_loop,
+)
 from neuromanip.vision.angles import ESTIMATED_INDEX, JointAngleEstimator
 from neuromanip.vision.camera import HandCamera, RenderingUnavailable
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure, simulator_angles
@@ -172,7 +177,8 @@ def test_closed_loop_both_ways_on_a_short_staircase() -> None:
     config = ClosedLoopConfig(hands=1, train_hands=1, train_trials=1, step_s=0.5, rest_s=0.2)
     loop = run_closed_loop(config)
     for protocol in ("all_fingers", "one_finger"):
-        for source in ("truth", "noisy_truth", "camera"):
+        assert set(loop[protocol]) == set(SOURCES)
+        for source in SOURCES:
             run = loop[protocol][source]
             table = run["table"]
             assert [row["desired_deg"] for row in table] == list(range(10, 100, 10))
@@ -207,8 +213,8 @@ def test_camera_part_smoke_report(tmp_path: Path) -> None:
     report = camera_part.run(tmp_path, "smoke", LocalExecutor(workers=1))
     quantities = [row.quantity for row in report.rows]
     assert "green box: median joint-angle error (deg)" in quantities
-    assert sum("via camera" in q for q in quantities) == 18  # 9 steps x 2 protocols
-    assert sum("via noisy_truth" in q for q in quantities) == 18
+    for source in ("camera", "noisy_truth", "camera_tolerant", "noisy_truth_tolerant"):
+        assert sum(f"via {source}:" in q for q in quantities) == 18  # 9 steps x 2 protocols
     assert {f.png.name for f in report.figures} >= {"sequence.png", "fig11_closed_loop.png"}
     assert report.results["camera_closed_loop_hands"] == 1
 

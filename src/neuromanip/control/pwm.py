@@ -92,6 +92,20 @@ from neuromanip.sim.sma_wire import WireConfig, check_temperature
 FloatArray = NDArray[np.float64]
 DEG = math.pi / 180.0
 
+#: PWMConfig overrides for a controller that reads noisy angles (a camera): the median of
+#: the last 3 readings, and 1 deg (instead of 0.3) before a change counts as the onset of
+#: a move or as creep/droop while holding. Measured (``studies.camera_loop``, Fig. 11, 10
+#: hands, trained and measured with the same settings): with the simulator's angles + 0.2
+#: deg Gaussian noise per tick the worst |error| is 57 deg with the seed's settings (noise
+#: spikes look like edge crossings and re-learn the edges; 13 % within +-1 deg) and 4.6
+#: deg with these (89 %); the price is on exact angles, 3.4 deg instead of 0.74 (89 %
+#: instead of 100 %), so the seed's settings stay the default.
+NOISY_SENSOR: dict[str, float | int] = {
+    "reading_median_ticks": 3,
+    "onset_deg": 1.0,
+    "drift_deg": 1.0,
+}
+
 #: The seven kinds of move, one output of the timing network each (per actuator).
 MOVE_KINDS: tuple[str, ...] = (
     "up_after_up",
@@ -227,6 +241,11 @@ class PWMConfig:
     drift_deg: float = knob(
         0.3, "creep or droop while holding that counts as an edge crossing (deg)"
     )
+    reading_median_ticks: int = knob(
+        1,
+        "the controller uses the median of the last k angle readings (1: each reading as it "
+        "is, the seed's exact angles); 3 with onset_deg = drift_deg = 1 is NOISY_SENSOR",
+    )
     max_corrections: int = knob(
         0, "corrective moves per reference change (0: the seed's scheme, none)"
     )
@@ -284,6 +303,7 @@ class PWMConfig:
         check_range(owner, "onset_deg", self.onset_deg, 1e-3, 10.0)
         check_range(owner, "onset_lag", self.onset_lag, 0.0, 0.2)
         check_range(owner, "drift_deg", self.drift_deg, 1e-3, 10.0)
+        check_range(owner, "reading_median_ticks", self.reading_median_ticks, 1, 50)
         check_range(owner, "max_corrections", self.max_corrections, 0, 10)
         check_range(owner, "correction_tolerance_deg", self.correction_tolerance_deg, 0.01, 90)
         check_range(owner, "correction_delay_s", self.correction_delay_s, 0.0, 60.0)
@@ -563,6 +583,7 @@ class PWMController:
         self.settled_angle_rad = np.full(shape, np.nan)
         self.corrections_left = np.zeros(shape, dtype=np.int64)
         self.moves = np.zeros(shape, dtype=np.int64)
+        self._readings: list[FloatArray] = []  # the last reading_median_ticks readings
         self.corrections = np.zeros(shape, dtype=np.int64)
         self.hold_events = np.zeros(shape, dtype=np.int64)
         self.network_evaluations = 0
@@ -799,6 +820,9 @@ class PWMController:
         """
         cfg = self.config
         angles = check_angles("angles_rad", angles_rad, self.shape)
+        if cfg.reading_median_ticks > 1:
+            self._readings = [*self._readings[1 - cfg.reading_median_ticks :], angles.copy()]
+            angles = np.median(np.stack(self._readings), axis=0)
         lower = self.limits_rad[:, 0]
         settled, done, creep, droop, onset = self._masks  # all overwritten by tick_masks
         flags = tick_masks(

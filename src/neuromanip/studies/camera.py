@@ -66,6 +66,7 @@ from neuromanip.sim.sma_hand import HandConfig
 from neuromanip.sim.sma_hand_mjcf import SceneConfig, forward_kinematics, passive_pose_rad
 from neuromanip.studies.camera_loop import (
     PROTOCOLS,
+    SOURCES,
     ClosedLoopConfig,
     closed_loop_figure,
     run_closed_loop,
@@ -443,26 +444,26 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
             continue
         # all fingers (the SMA study's protocol) without infix, one finger as "one_finger_"
         tag = "" if protocol == "all_fingers" else f"{protocol}_"
-        camera, truth = loop[protocol]["camera"], loop[protocol]["truth"]
-        noisy = loop[protocol]["noisy_truth"]
-        flat.update(
-            {
-                f"closed_loop_{tag}max_error_deg_camera": camera["max_abs_error_deg"],
-                f"closed_loop_{tag}max_error_deg_truth": truth["max_abs_error_deg"],
-                f"closed_loop_{tag}max_error_deg_noisy_truth": noisy["max_abs_error_deg"],
-                f"closed_loop_{tag}within_band_rate_noisy_truth": noisy["within_band_rate"],
-                f"closed_loop_{tag}table_noisy_truth": noisy["table"],
-                f"closed_loop_{tag}within_band_rate_camera": camera["within_band_rate"],
-                f"closed_loop_{tag}within_band_rate_truth": truth["within_band_rate"],
-                f"closed_loop_{tag}missing_rate": camera["missing_rate"],
-                f"closed_loop_{tag}held_tick_rate": camera["held_tick_rate"],
-                f"closed_loop_{tag}held_tick_rate_moving": camera["held_tick_rate_moving"],
-                f"closed_loop_{tag}missing_rate_by_actuator": camera["missing_rate_by_actuator"],
-                f"closed_loop_{tag}measurements_per_step": truth["measurements_per_step"],
-                f"closed_loop_{tag}table_camera": camera["table"],
-                f"closed_loop_{tag}table_truth": truth["table"],
-            }
-        )
+        runs = loop[protocol]
+        for source in SOURCES:
+            if source in runs:
+                run = runs[source]
+                flat[f"closed_loop_{tag}max_error_deg_{source}"] = run["max_abs_error_deg"]
+                flat[f"closed_loop_{tag}within_band_rate_{source}"] = run["within_band_rate"]
+                flat[f"closed_loop_{tag}table_{source}"] = run["table"]
+                flat[f"closed_loop_{tag}measurements_per_step"] = run["measurements_per_step"]
+        camera = runs.get("camera")
+        if camera is not None:
+            flat.update(
+                {
+                    f"closed_loop_{tag}missing_rate": camera["missing_rate"],
+                    f"closed_loop_{tag}held_tick_rate": camera["held_tick_rate"],
+                    f"closed_loop_{tag}held_tick_rate_moving": camera["held_tick_rate_moving"],
+                    f"closed_loop_{tag}missing_rate_by_actuator": camera[
+                        "missing_rate_by_actuator"
+                    ],
+                }
+            )
     return {
         **flat,
         "closed_loop_noise_deg": loop_config.noise_deg,

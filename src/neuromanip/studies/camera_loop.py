@@ -4,7 +4,8 @@ given the joint angles the camera measures instead of the simulator's, Figure 11
 Protocol
     1. Train: ``train_trials`` staircases (rest, then 10, 20, ..., 90 deg, *seed* Fig. 11)
        at ``ambient_c`` on ``train_hands`` hands from the controller's physical prior, with
-       the simulator's angles (as ``studies.sma``'s training).
+       the simulator's angles (as ``studies.sma``'s training); once with the seed's
+       settings and once with ``NOISY_SENSOR``'s when a ``*_tolerant`` source is asked.
     2. Measure, once per protocol and source, from copies of the trained networks: one
        staircase of ``hands`` hands side by side (the seed's 10 trials), the networks
        still learning online from what that source reports. Protocols:
@@ -21,6 +22,10 @@ Protocol
                  the tuned card settings at ``camera_rate_hz``, segmented, angles from the
                  markers; a joint the camera does not measure is NaN and the controller
                  holds its last valid reading.
+         truth_tolerant, noisy_truth_tolerant, camera_tolerant  the same readings, the
+                 controller with ``control.pwm.NOISY_SENSOR`` (median of 3 readings, 1 deg
+                 thresholds for onset and creep/droop) instead of the seed's exact-angle
+                 settings, in training too (the onset threshold is where edges are learnt).
     The hands of both runs hold their undriven joints in the camera scene's pose, so the
     two differ only in where the controller's angles come from. Errors are always of the
     true angles at the end of each step, as in ``studies.sma``.
@@ -40,13 +45,29 @@ from typing import Any
 import numpy as np
 
 from neuromanip.config import check_range, knob
-from neuromanip.control.pwm import PWMConfig, PWMController, Segment, run_control, staircase
+from neuromanip.control.pwm import (
+    NOISY_SENSOR,
+    PWMConfig,
+    PWMController,
+    Segment,
+    run_control,
+    staircase,
+)
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import HandConfig, SMAHand
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure
 
 DESIRED_DEG: tuple[int, ...] = tuple(range(10, 100, 10))  # seed, Fig. 11
-SOURCES: tuple[str, ...] = ("truth", "noisy_truth", "camera")
+SOURCES: tuple[str, ...] = (
+    "truth",
+    "noisy_truth",
+    "camera",
+    "truth_tolerant",
+    "noisy_truth_tolerant",
+    "camera_tolerant",
+)
+TOLERANT = "_tolerant"  # a source measured with the controller's NOISY_SENSOR settings
+COLOURS = ("tab:blue", "tab:orange", "tab:red", "tab:cyan", "tab:olive", "tab:purple")  # per source
 PROTOCOLS: tuple[str, ...] = ("all_fingers", "one_finger")
 
 
@@ -76,6 +97,9 @@ class ClosedLoopConfig:
         "staircases measured: all_fingers (every actuator, as studies.sma), one_finger "
         "(hand b moves finger b mod 4 only)",
     )
+    sources: tuple[str, ...] = knob(
+        SOURCES, f"where the controller's angles come from, any of {', '.join(SOURCES)}"
+    )
     seed: int = knob(0, "seed of the controller's networks and of the camera noise")
 
     def __post_init__(self) -> None:
@@ -89,6 +113,9 @@ class ClosedLoopConfig:
         check_range(owner, "camera_rate_hz", self.camera_rate_hz, 0.1, 1000.0)
         check_range(owner, "band_deg", self.band_deg, 0.0, 90.0)
         check_range(owner, "noise_deg", self.noise_deg, 0.0, 45.0)
+        for name in self.sources:
+            if name not in SOURCES:
+                raise UserError(f"{owner}: unknown source {name!r}; valid: {', '.join(SOURCES)}")
         for name in self.protocols:
             if name not in PROTOCOLS:
                 raise UserError(
@@ -149,24 +176,19 @@ def run_closed_loop(
     cfg = config
     hand_cfg = hand_config or HandConfig()
     start = time.perf_counter()
-    pwm = PWMConfig(seed=cfg.seed)
-    training = staircase(DESIRED_DEG, step_s=cfg.step_s, rest_s=cfg.rest_s)
+    seed_settings = PWMConfig(seed=cfg.seed)
+    settings = {  # source suffix -> the controller's settings, trained and measured alike
+        "": seed_settings,
+        TOLERANT: dataclasses.replace(seed_settings, **NOISY_SENSOR),  # type: ignore[arg-type]
+    }
     sensor = CameraAngles(seed=cfg.seed)
     out: dict[str, Any] = {}
     try:
-        trainer_hand = SMAHand(hand_cfg, batch=cfg.train_hands, ambient_c=cfg.ambient_c)
-        sensor.prepare(trainer_hand)
-        trainer = _controller(pwm, cfg.train_hands, trainer_hand)
+        trained: dict[str, dict[str, Any]] = {}
         t = 0.0
-        for _ in range(cfg.train_trials):
-            trainer.reset()
-            trainer_hand.reset(ambient_c=cfg.ambient_c)
-            trace = run_control(
-                trainer, trainer_hand, training, cfg.ambient_c, start_time_s=t,
-                band_deg=cfg.band_deg,
-            )  # fmt: skip
-            t = trace.end_time_s
-        trained = trainer.state_dict()
+        for suffix, pwm in settings.items():
+            if any(s.endswith(TOLERANT) == bool(suffix) for s in cfg.sources):
+                trained[suffix], t = _train(cfg, pwm, hand_cfg, sensor)
         out["train_wall_s"] = time.perf_counter() - start
         for protocol in cfg.protocols:
             segments = protocol_segments(protocol, cfg.hands, cfg.step_s, cfg.rest_s)
@@ -175,10 +197,13 @@ def run_closed_loop(
                 if protocol == "one_finger"
                 else np.ones((cfg.hands, 8), dtype=bool)
             )
-            out[protocol] = {
-                source: _measure(cfg, pwm, hand_cfg, sensor, trained, segments, moving, source, t)
-                for source in SOURCES
-            }
+            out[protocol] = {}
+            for source in cfg.sources:
+                suffix = TOLERANT if source.endswith(TOLERANT) else ""
+                out[protocol][source] = _measure(
+                    cfg, settings[suffix], hand_cfg, sensor, trained[suffix], segments, moving,
+                    source.removesuffix(TOLERANT), t,
+                )  # fmt: skip
     finally:
         sensor.close()
     out["hands"] = cfg.hands
@@ -186,6 +211,27 @@ def run_closed_loop(
     out["camera_rate_hz"] = cfg.camera_rate_hz
     out["wall_s"] = time.perf_counter() - start
     return out
+
+
+def _train(
+    cfg: ClosedLoopConfig, pwm: PWMConfig, hand_cfg: HandConfig, sensor: CameraAngles
+) -> tuple[dict[str, Any], float]:
+    """``cfg.train_trials`` staircases on the simulator's angles from the physical prior,
+    the undriven joints in the camera scene's pose (as measured): the trained state and the
+    simulated time at the end."""
+    training = staircase(DESIRED_DEG, step_s=cfg.step_s, rest_s=cfg.rest_s)
+    hand = SMAHand(hand_cfg, batch=cfg.train_hands, ambient_c=cfg.ambient_c)
+    sensor.prepare(hand)
+    trainer = _controller(pwm, cfg.train_hands, hand)
+    t = 0.0
+    for _ in range(cfg.train_trials):
+        trainer.reset()
+        hand.reset(ambient_c=cfg.ambient_c)
+        trace = run_control(
+            trainer, hand, training, cfg.ambient_c, start_time_s=t, band_deg=cfg.band_deg
+        )
+        t = trace.end_time_s
+    return trainer.state_dict(), t
 
 
 def _measure(
@@ -200,7 +246,8 @@ def _measure(
     t: float,
 ) -> dict[str, Any]:
     """One staircase of ``cfg.hands`` hands from the trained networks, the controller given
-    ``source``'s angles; numbers over the ``moving`` actuators (hands, 8)."""
+    ``source``'s angles (truth, noisy_truth or camera) and the settings ``pwm`` it was
+    trained with; numbers over the ``moving`` actuators (hands, 8)."""
     begin = time.perf_counter()
     hand = SMAHand(hand_cfg, batch=cfg.hands, ambient_c=cfg.ambient_c)
     sensor.prepare(hand)
@@ -265,31 +312,27 @@ def closed_loop_figure(
         1, len(protocols), figsize=(5.2 * len(protocols), 4.0), squeeze=False,
         constrained_layout=True,
     )  # fmt: skip
-    width = 1.8
     for ax, protocol in zip(axes[0], protocols, strict=True):
         runs = loop[protocol]
         series = [("paper", [(lo, hi) for _, lo, hi in paper], "0.5")]
-        for source, colour in (
-            ("truth", "tab:blue"),
-            ("noisy_truth", "tab:orange"),
-            ("camera", "tab:red"),
-        ):
-            ranges = [(r["min_deg"], r["max_deg"]) for r in runs[source]["table"]]
-            series.append((source, ranges, colour))
+        for source, colour in zip(SOURCES, COLOURS, strict=True):
+            if source in runs:
+                ranges = [(r["min_deg"], r["max_deg"]) for r in runs[source]["table"]]
+                series.append((source, ranges, colour))
+        width = 9.0 / (len(series) + 1)
         for k, (name, ranges, colour) in enumerate(series):
             for desired, (lo, hi) in zip(DESIRED_DEG, ranges, strict=True):
-                x = desired + (k - 1.5) * width
-                ax.plot([x, x], [lo, hi], color=colour, lw=4, solid_capstyle="butt",
+                x = desired + (k - (len(series) - 1) / 2) * width
+                ax.plot([x, x], [lo, hi], color=colour, lw=3, solid_capstyle="butt",
                         label=name if desired == DESIRED_DEG[0] else None)  # fmt: skip
         ax.plot([5, 95], [5, 95], color="k", lw=0.6, ls="--")
         ax.set_xlabel("desired angle (deg)")
         ax.set_ylabel("measured angle, min to max (deg)")
-        ax.set_title(
-            f"{protocol.replace('_', ' ')}: max |error| truth "
-            f"{runs['truth']['max_abs_error_deg']:.1f}, noisy truth "
-            f"{runs['noisy_truth']['max_abs_error_deg']:.1f}, camera "
-            f"{runs['camera']['max_abs_error_deg']:.1f} deg",
-            fontsize=9,
+        worst = ", ".join(
+            f"{s.replace('_', ' ')} {runs[s]['max_abs_error_deg']:.1f}"
+            for s in SOURCES
+            if s in runs
         )
+        ax.set_title(f"{protocol.replace('_', ' ')}: max |error| (deg)\n{worst}", fontsize=8)
         ax.legend(fontsize=8)
     save_figure(fig, stem)

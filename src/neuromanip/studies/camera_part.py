@@ -98,6 +98,20 @@ PART = StudyPart(
             fmt="{:.2f}",
         ),
         Claim(
+            "closed_loop_max_error_deg_noisy_truth_tolerant",
+            "… + 0.2° noise, controller with NOISY_SENSOR settings: worst |error| (deg)",
+            "not stated",
+            fmt="{:.2f}",
+        ),
+        Claim(
+            "closed_loop_max_error_deg_camera_tolerant",
+            "Fig. 11 with the camera's angles, NOISY_SENSOR settings: worst |error| (deg)",
+            "5 (the seed's camera loop)",
+            5.0,
+            "lower",
+            fmt="{:.2f}",
+        ),
+        Claim(
             "closed_loop_one_finger_max_error_deg_truth",
             "Fig. 11, one finger at a time, simulator's angles: worst |error| (deg)",
             "5 (the seed's camera loop)",
@@ -108,6 +122,14 @@ PART = StudyPart(
         Claim(
             "closed_loop_one_finger_max_error_deg_camera",
             "Fig. 11, one finger at a time, camera's angles: worst |error| (deg)",
+            "5 (the seed's camera loop)",
+            5.0,
+            "lower",
+            fmt="{:.2f}",
+        ),
+        Claim(
+            "closed_loop_one_finger_max_error_deg_camera_tolerant",
+            "Fig. 11, one finger at a time, camera's angles, NOISY_SENSOR: worst |error| (deg)",
             "5 (the seed's camera loop)",
             5.0,
             "lower",
@@ -162,7 +184,7 @@ def fig11_rows(results: dict[str, Any]) -> list[Row]:
 
 def _rows(results: dict[str, Any], paper: dict[Any, Any], tag: str, label: str) -> list[Row]:
     out = []
-    for source in ("camera", "noisy_truth", "truth"):
+    for source in ("camera", "camera_tolerant", "noisy_truth", "noisy_truth_tolerant", "truth"):
         for row in results.get(f"closed_loop_{tag}table_{source}", []):
             desired = row["desired_deg"]
             quantity = f"Fig. 11, {label}, via {source}: desired {desired:.0f}°, min…max"

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.config import check_range, knob
-from neuromanip.control.pwm import PWMConfig, PWMController
+from neuromanip.control.pwm import NOISY_SENSOR, PWMConfig, PWMController
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import SMAHand
 
@@ -109,12 +109,15 @@ class PWMDutyController:
         config: PWMConfig | None = None,
         adapter: PWMAdapterConfig | None = None,
         state_path: str | Path | None = None,
+        noisy_sensor: bool = False,
     ) -> None:
         period = 1.0 / control_hz
         tensors: dict[str, Any] | None = None
         if state_path is not None:
             config, tensors = load_pwm_state(state_path, control_period_s=period)
         config = dataclasses.replace(config or PWMConfig(), control_period_s=period)
+        if noisy_sensor:  # angles from the camera: control.pwm.NOISY_SENSOR's settings
+            config = dataclasses.replace(config, **NOISY_SENSOR)  # type: ignore[arg-type]
         self.pwm = PWMController(
             config,
             batch=1,

@@ -153,9 +153,11 @@ def make_controller(
     control_hz: float = 50.0,
     state_path: str | None = None,
     adapter: PWMAdapterConfig | None = None,
+    noisy_sensor: bool = False,
 ) -> DutyController:
     """The slave's controller: ``"pwm"``, the seed's two-duty PWM controller (its prior
-    networks, or those of an SMA-study checkpoint at ``state_path``), or ``"pi"``, the
+    networks, or those of an SMA-study checkpoint at ``state_path``; ``noisy_sensor``: with
+    ``control.pwm.NOISY_SENSOR``'s settings, for camera angles), or ``"pi"``, the
     ``PIDutyController`` baseline."""
     if check_controller_kind(kind) == "pi":
         if state_path is not None:
@@ -163,7 +165,13 @@ def make_controller(
         return PIDutyController(
             hand.n_actuators, PIConfig(limit_rad=float(hand.actuated_limits_rad[0, 1]))
         )
-    return PWMDutyController(hand, control_hz=control_hz, adapter=adapter, state_path=state_path)
+    return PWMDutyController(
+        hand,
+        control_hz=control_hz,
+        adapter=adapter,
+        state_path=state_path,
+        noisy_sensor=noisy_sensor,
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -186,7 +194,9 @@ class SlaveConfig:
         PWMAdapterConfig(), "how the reference stream becomes PWM moves (PWMAdapterConfig)"
     )
     feedback: str = knob(
-        "truth", "'truth' (the simulator's angles) or 'camera' (read from the markers)"
+        "truth",
+        "'truth' (the simulator's angles) or 'camera' (read from the markers; the PWM "
+        "controller then uses control.pwm.NOISY_SENSOR's settings)",
     )
     camera_seed: int = knob(0, "seed of the camera's sensor noise (feedback camera)")
     camera_wait: bool = knob(
@@ -229,6 +239,7 @@ class SlaveHand:
                 control_hz=cfg.control_hz,
                 state_path=cfg.controller_state,
                 adapter=cfg.adapter,
+                noisy_sensor=cfg.feedback == "camera",
             )
         )
         self._warm_up()
