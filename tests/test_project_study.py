@@ -172,6 +172,10 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     assert saved["reflexive"]["greedy_normalized_error"]["mean"] == 0.0
     assert len(saved["cells"]["3-2"]["layer_projection"]) == 6
     assert saved["reuse"]["scratch_episodes_mean"] > 0
+    # CKA agreement of the reuse cell, also as a flat number of the study
+    assert saved["3_2_cka_vs_projection_all_pairs_rho"] == pytest.approx(
+        saved["reuse"]["cka_vs_projection_all_pairs"]["rho"]
+    )
     progress = reuse_progress(out, config)
     assert progress["validations"] >= 1 and len(progress["best_episodes_to_validate"]) == 2
     figures = {p.name for p in (out / "figures").iterdir()}

@@ -213,9 +213,9 @@ SCALES: dict[str, dict[str, Any]] = {
         "benchmark_lambdas": (),
         "reuse": False,
     },
-    # What the README reports: M = 3 on the 3- and 4-joint arms, and on the 2-joint arm
-    # (43k episodes per network) the one network of the reach part (seed 0, adopted);
-    # M = 5 everywhere did not fit the session (see the README).
+    # M = 3 on the 3- and 4-joint arms, and on the 2-joint arm (43k episodes per network)
+    # the one network of the reach part (seed 0, adopted): the README's reuse experiment
+    # (its projections are reported at the paper scale, M = 5).
     "full": {
         "networks": 3,
         "budget_episodes": 70_000,
@@ -638,6 +638,18 @@ def _results(
         for metric in METRICS:
             results[f"reflexive_linear_{metric}_mean"] = reflexive[f"linear_{metric}"]["mean"]
             results[f"reflexive_greedy_{metric}_mean"] = reflexive[f"greedy_{metric}"]["mean"]
+    # Linear CKA against the projection over the layer pairs of every cell that has both.
+    from neuromanip.studies.project_reuse import cka_agreement
+
+    for key, cell in summary.items():
+        agreement = cka_agreement(cell)
+        for name in (
+            "cka_vs_projection_all_pairs",
+            "cka_vs_projection_diagonal",
+            "cka_vs_layer_error_all_pairs",
+        ):
+            if name in agreement:
+                results[f"{key.replace('-', '_')}_{name}_rho"] = agreement[name]["rho"]
     results["cells"] = summary
     results["random_cells"] = random_summary
     results["reflexive"] = reflexive

@@ -14,7 +14,9 @@ from neuromanip.studies.part_kit import Claim, StudyPart
 NEEDS = ("reach",)
 SEED = 0
 # Single-core seconds on this project's 2-core reference machine.
-ESTIMATES_S = {"quick": 120.0, "paper": 5 * 3 * 900.0, "smoke": 15.0}
+# paper: measured 73 min for train + prune + map at M = 5 and 73 min for the reuse run
+# (one core each, side by side).
+ESTIMATES_S = {"quick": 120.0, "paper": 2 * 4400.0, "smoke": 15.0}
 _SMOKE_REACH = reach_part.SCALES["smoke"]
 # ProjectConfig overrides of the study's own scale (quick and paper are the study's).
 SMOKE: dict[str, Any] = {
