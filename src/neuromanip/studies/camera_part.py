@@ -99,7 +99,7 @@ PART = StudyPart(
         ),
         Claim(
             "closed_loop_max_error_deg_noisy_truth_tolerant",
-            "… + 0.2° noise, controller with NOISY_SENSOR settings: worst |error| (deg)",
+            "Fig. 11 with the simulator's angles + 0.2° noise, NOISY_SENSOR: worst |error| (deg)",
             "not stated",
             fmt="{:.2f}",
         ),
