@@ -160,7 +160,12 @@ def test_controller_state_from_an_sma_checkpoint(tmp_path: Path) -> None:
     seen = make_controller(hand, state_path=str(tmp_path / "train.safetensors"), noisy_sensor=True)
     assert isinstance(seen, PWMDutyController)
     assert seen.pwm.config == dataclasses.replace(
-        config, control_period_s=0.02, reading_median_ticks=3, onset_deg=1.0, drift_deg=1.0
+        config,
+        control_period_s=0.02,
+        reading_median_ticks=3,
+        onset_deg=1.0,
+        drift_deg=1.0,
+        onset_lag=0.03,
     )
 
 

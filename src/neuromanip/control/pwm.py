@@ -94,16 +94,18 @@ DEG = math.pi / 180.0
 
 #: PWMConfig overrides for a controller that reads noisy angles (a camera): the median of
 #: the last 3 readings, and 1 deg (instead of 0.3) before a change counts as the onset of
-#: a move or as creep/droop while holding. Measured (``studies.camera_loop``, Fig. 11, 10
-#: hands, trained and measured with the same settings): with the simulator's angles + 0.2
-#: deg Gaussian noise per tick the worst |error| is 57 deg with the seed's settings (noise
-#: spikes look like edge crossings and re-learn the edges; 13 % within +-1 deg) and 4.6
-#: deg with these (89 %); the price is on exact angles, 3.4 deg instead of 0.74 (89 %
-#: instead of 100 %), so the seed's settings stay the default.
+#: a move or as creep/droop while holding. Seen later, the onset finds the wire further
+#: past its edge: one more tick of filter delay and 0.7 deg more travel double the time
+#: from the true onset (~50 -> ~100 ms), so onset_lag doubles too (0.015 -> 0.03; of
+#: 0.015, 0.025, 0.03, 0.035, 0.05 the best on seed 0 at 20 C, and better than 0.015 on
+#: seeds 1-2 and at 15 and 25 C). Measured in ``studies.camera_loop`` (README, camera):
+#: with 0.2 deg noise per reading the seed's settings reach 57 deg worst, these 2.2; on
+#: exact angles 0.83 instead of 0.74.
 NOISY_SENSOR: dict[str, float | int] = {
     "reading_median_ticks": 3,
     "onset_deg": 1.0,
     "drift_deg": 1.0,
+    "onset_lag": 0.03,
 }
 
 #: The seven kinds of move, one output of the timing network each (per actuator).
@@ -244,7 +246,7 @@ class PWMConfig:
     reading_median_ticks: int = knob(
         1,
         "the controller uses the median of the last k angle readings (1: each reading as it "
-        "is, the seed's exact angles); 3 with onset_deg = drift_deg = 1 is NOISY_SENSOR",
+        "is, the seed's exact angles); NOISY_SENSOR sets 3, with wider thresholds",
     )
     max_corrections: int = knob(
         0, "corrective moves per reference change (0: the seed's scheme, none)"
