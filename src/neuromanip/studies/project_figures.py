@@ -238,7 +238,9 @@ def _reuse_curves(data: dict[str, Any], stem: Path) -> list[Path]:
             "worst": f"worst (layer {data['worst_layer']})",
             "all": "all hidden",
         }.get(c, c)
-        left.step(episodes, data[f"curve_{c}_validated_curve"], where="post", label=label)
+        style = {"scratch": "-", "best": "--", "worst": "-.", "all": ":"}[c]
+        left.step(episodes, data[f"curve_{c}_validated_curve"], where="post", label=label,
+                  ls=style, lw=1.6)  # fmt: skip
         right.plot(episodes, data[f"curve_{c}_successes_curve"], label=label, lw=1)
     left.set_xlabel("training episodes per network")
     left.set_ylabel(f"fraction of {data['seeds']} runs validated")
