@@ -193,6 +193,9 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     # The reuse settings may change on resume; the projections are reused.
     resized = run_study(out, _smoke(reuse=False), figures=False)
     assert resized["cells"] == results["cells"] and "reuse" not in resized
+    # Only networks that passed again after the last step: none of the smoke networks do.
+    passed = run_study(out, _smoke(reuse=False, only_revalidated=True), figures=False)
+    assert passed["cells"] == {} and passed["n3_networks_used"] == 0
 
 
 @pytest.mark.parametrize(

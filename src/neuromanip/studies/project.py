@@ -121,6 +121,11 @@ class ProjectConfig:
     arm_budget_episodes: tuple[tuple[int, int], ...] = knob(
         (), "(joints, episodes) pairs: a different training budget for single arms"
     )
+    only_revalidated: bool = knob(
+        False,
+        "map only the networks that passed validation again after the last reduction step "
+        "(the paper averages over networks that passed; default: every pruned network)",
+    )
     include_unvalidated: bool = knob(
         False, "also use networks that never passed validation (paper: validated only)"
     )
@@ -278,6 +283,9 @@ def arm_networks(
     )
     results = study.run(figures=False)
     ids = [int(m) for m in results["networks_pruned"]]
+    if config.only_revalidated and results.get("steps"):
+        passed = {int(r["network"]) for r in results["steps"][-1]["networks"] if r["validated"]}
+        ids = [m for m in ids if m in passed]
     last = config.prune_steps - 1
     nets = [load_network(folder / "steps" / f"net{m}_step{last}.safetensors")[0] for m in ids]
     widths = results.get("final_neurons_per_layer") or list(dqn.widths)
@@ -577,7 +585,13 @@ def _claim(folder: Path, config: ProjectConfig) -> None:
         )
     # The reuse settings do not change the projections: a study may be resumed with the
     # reuse experiment switched on or resized (reuse/train guards its own configuration).
-    claimed = {k: v for k, v in to_jsonable(config).items() if not k.startswith("reuse")}
+    # only_revalidated picks a subset of the same networks, whose mappings are cached by
+    # network, so it may change on resume too.
+    claimed = {
+        k: v
+        for k, v in to_jsonable(config).items()
+        if not k.startswith("reuse") and k != "only_revalidated"
+    }
     open_run_folder(
         folder,
         {"project": claimed},
@@ -606,6 +620,7 @@ def _results(
     results: dict[str, Any] = {
         "joints": list(config.joints),
         "networks": config.networks,
+        "only_revalidated": config.only_revalidated,
         "width": config.width,
         "lam": config.lam,
         "transform": config.transform,
