@@ -451,7 +451,10 @@ def _closed_loop(config: CameraStudyConfig, out: Path) -> dict[str, Any]:
                 flat[f"closed_loop_{tag}max_error_deg_{source}"] = run["max_abs_error_deg"]
                 flat[f"closed_loop_{tag}within_band_rate_{source}"] = run["within_band_rate"]
                 flat[f"closed_loop_{tag}table_{source}"] = run["table"]
-                flat[f"closed_loop_{tag}measurements_per_step"] = run["measurements_per_step"]
+        # the same for every source (the protocol's moving actuators)
+        if runs:
+            first = next(iter(runs.values()))
+            flat[f"closed_loop_{tag}measurements_per_step"] = first["measurements_per_step"]
         camera = runs.get("camera")
         if camera is not None:
             flat.update(

@@ -44,7 +44,7 @@ from typing import Any
 
 import numpy as np
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import check_range, knob, with_overrides
 from neuromanip.control.pwm import (
     NOISY_SENSOR,
     PWMConfig,
@@ -179,7 +179,7 @@ def run_closed_loop(
     seed_settings = PWMConfig(seed=cfg.seed)
     settings = {  # source suffix -> the controller's settings, trained and measured alike
         "": seed_settings,
-        TOLERANT: dataclasses.replace(seed_settings, **NOISY_SENSOR),  # type: ignore[arg-type]
+        TOLERANT: with_overrides(seed_settings, **NOISY_SENSOR),
     }
     sensor = CameraAngles(seed=cfg.seed)
     out: dict[str, Any] = {}

@@ -255,6 +255,15 @@ class ArmNetworks:
     prune_results: dict[str, Any]
 
 
+def revalidated_ids(prune_results: Mapping[str, Any]) -> set[int]:
+    """The networks that passed validation again after the last reduction step of a
+    pruning study's results (none when it has no steps)."""
+    steps = prune_results.get("steps") or []
+    if not steps:
+        return set()
+    return {int(r["network"]) for r in steps[-1]["networks"] if r["validated"]}
+
+
 def prune_folder(out: Path, n_joints: int) -> Path:
     """Run folder of the pruning study of one arm."""
     return out / "prune" / f"n{n_joints}"
@@ -284,8 +293,7 @@ def arm_networks(
     results = study.run(figures=False)
     ids = [int(m) for m in results["networks_pruned"]]
     if config.only_revalidated and results.get("steps"):
-        passed = {int(r["network"]) for r in results["steps"][-1]["networks"] if r["validated"]}
-        ids = [m for m in ids if m in passed]
+        ids = [m for m in ids if m in revalidated_ids(results)]
     last = config.prune_steps - 1
     nets = [load_network(folder / "steps" / f"net{m}_step{last}.safetensors")[0] for m in ids]
     widths = results.get("final_neurons_per_layer") or list(dqn.widths)

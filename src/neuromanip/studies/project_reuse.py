@@ -267,13 +267,10 @@ def run_reuse(
 def _donor_index(source: ArmNetworks) -> int:
     """The first source network that passed validation after its last reduction step
     (the first network if none did)."""
-    steps = source.prune_results.get("steps") or []
-    if steps:
-        by_id = {int(r["network"]): bool(r["validated"]) for r in steps[-1]["networks"]}
-        for k, m in enumerate(source.ids):
-            if by_id.get(m):
-                return k
-    return 0
+    from neuromanip.studies.project import revalidated_ids
+
+    passed = revalidated_ids(source.prune_results)
+    return next((k for k, m in enumerate(source.ids) if m in passed), 0)
 
 
 def _summary(

@@ -34,7 +34,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import check_range, knob, with_overrides
 from neuromanip.control.pwm import NOISY_SENSOR, PWMConfig, PWMController
 from neuromanip.errors import UserError
 from neuromanip.sim.sma_hand import SMAHand
@@ -117,7 +117,7 @@ class PWMDutyController:
             config, tensors = load_pwm_state(state_path, control_period_s=period)
         config = dataclasses.replace(config or PWMConfig(), control_period_s=period)
         if noisy_sensor:  # angles from the camera: control.pwm.NOISY_SENSOR's settings
-            config = dataclasses.replace(config, **NOISY_SENSOR)  # type: ignore[arg-type]
+            config = with_overrides(config, **NOISY_SENSOR)
         self.pwm = PWMController(
             config,
             batch=1,
