@@ -38,7 +38,7 @@ import cv2
 import numpy as np
 
 from neuromanip.runs import atomic_write_json
-from neuromanip.studies.camera import random_poses
+from neuromanip.studies.camera.study import random_poses
 from neuromanip.vision.angles import JointAngleEstimator
 from neuromanip.vision.camera import TUNED_SETTINGS, HandCamera
 

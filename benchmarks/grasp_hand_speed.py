@@ -1,6 +1,6 @@
 """Speed of the simulated grasp hand: simulated seconds per wall second (goal ≥ 50×).
 
-Two protocols of ``neuromanip.sim.grasp_hand.GraspHand`` on one core:
+Two protocols of ``neuromanip.sim.grasp.hand.GraspHand`` on one core:
 
 * ``curl``: section 2.1's curling experiment, 8 s simulated (3 s curl, 2 s hold, 3 s
   straighten), the object held by its fixture, one finger moving.
@@ -44,8 +44,8 @@ def _parse() -> argparse.Namespace:
 def main() -> int:
     args = _parse()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
-    from neuromanip.sim.grasp_hand import GraspHand, GraspHandConfig
-    from neuromanip.sim.grasp_objects import ObjectSpec
+    from neuromanip.sim.grasp.hand import GraspHand, GraspHandConfig
+    from neuromanip.sim.grasp.objects import ObjectSpec
 
     config = (
         GraspHandConfig() if args.timestep is None else GraspHandConfig(timestep_s=args.timestep)

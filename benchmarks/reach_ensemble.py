@@ -19,7 +19,7 @@ import torch
 from neuromanip.rl.dqn import DQNConfig
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.planar_arm import ArmConfig
-from neuromanip.studies.reach import ReachTraining
+from neuromanip.studies.reach.training import ReachTraining
 
 
 def train(arm: ArmConfig, networks: int, seed: int, threads: int) -> dict[str, float]:

@@ -31,7 +31,7 @@ from neuromanip.rl.dqn import DQNConfig, validation_rngs
 from neuromanip.rl.validation import VALIDATION_EPISODES, passes
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
-from neuromanip.studies.reach import ReachTraining
+from neuromanip.studies.reach.training import ReachTraining
 
 
 def run_ours(arm: ArmConfig, width: int, seed: int, networks: int) -> dict[str, float]:

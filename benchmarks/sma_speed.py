@@ -25,7 +25,7 @@ import torch
 
 from neuromanip.control.pwm import PWMConfig, PWMController, run_control, staircase
 from neuromanip.runs import atomic_write_json
-from neuromanip.sim.sma_hand import SMAHand
+from neuromanip.sim.sma.hand import SMAHand
 
 LIMIT = 200.0  # issue 6: >= 200x faster than real time on one core
 

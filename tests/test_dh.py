@@ -10,9 +10,9 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from neuromanip.errors import UserError
-from neuromanip.sim.dh import DHHand, DHParameters, dh_matrix, split_angles
-from neuromanip.sim.sma_hand import DIGITS, JOINT_NAMES
-from neuromanip.sim.sma_hand_mjcf import HandGeometry, forward_kinematics
+from neuromanip.sim.sma.dh import DHHand, DHParameters, dh_matrix, split_angles
+from neuromanip.sim.sma.hand import DIGITS, JOINT_NAMES
+from neuromanip.sim.sma.mjcf import HandGeometry, forward_kinematics
 
 HAND = DHHand()
 GEOMETRY = HandGeometry()

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from neuromanip.errors import UserError
-from neuromanip.sim.grasp_hand import (
+from neuromanip.sim.grasp.hand import (
     ASSET_PATH,
     CURL_SAMPLES,
     HOLD_SAMPLES,
@@ -26,14 +26,14 @@ from neuromanip.sim.grasp_hand import (
     trial_slipped,
     window_slip_labels,
 )
-from neuromanip.sim.grasp_objects import (
+from neuromanip.sim.grasp.objects import (
     NEW_OBJECT,
     TEST_OBJECTS,
     TRAINING_OBJECTS,
     ObjectSpec,
     direct_solref,
 )
-from neuromanip.sim.tactile import (
+from neuromanip.sim.grasp.tactile import (
     N_SENSORS,
     SAMPLE_PERIOD_S,
     SENSOR_NAMES,

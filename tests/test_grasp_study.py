@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from neuromanip.cli_grasp import register
 from neuromanip.errors import UserError
 from neuromanip.runs import load_checkpoint, read_jsonl
-from neuromanip.studies.grasp import (
+from neuromanip.studies.grasp.study import (
     GraspStudy,
     GraspStudyConfig,
     best_pattern_accuracy,

@@ -20,14 +20,14 @@ from neuromanip.cli_project import register
 from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.sim.planar_arm import ArmConfig, observation, sample_goals
-from neuromanip.studies.project import (
+from neuromanip.studies.project.study import (
     ProjectConfig,
     TargetInputs,
     config_for_scale,
     map_pair,
     run_study,
 )
-from neuromanip.studies.project_reuse import (
+from neuromanip.studies.project.reuse import (
     _t_interval,
     _welch,
     choose_layers,
@@ -46,7 +46,7 @@ def _obs(n_joints: int, episodes: int, steps: int, seed: int) -> np.ndarray:
 
 
 def _inputs(net: MLPEnsemble, n_joints: int) -> TargetInputs:
-    from neuromanip.studies.project import _flat_activations
+    from neuromanip.studies.project.study import _flat_activations
 
     fit, val = _obs(n_joints, 20, 10, 0), _obs(n_joints, 20, 10, 1)
     rows = np.arange(fit.shape[0] * fit.shape[1])

@@ -22,7 +22,7 @@ from neuromanip.nets import MLPEnsemble
 from neuromanip.rl import DQNConfig
 from neuromanip.rl.policy import save_policy
 from neuromanip.sim.planar_arm import ArmConfig
-from neuromanip.studies.prune import PruneConfig, PruneStudy
+from neuromanip.studies.prune.study import PruneConfig, PruneStudy
 
 TINY_ARM = ArmConfig(n_joints=2, max_steps=20)
 TINY_DQN = DQNConfig(

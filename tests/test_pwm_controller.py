@@ -31,8 +31,8 @@ from neuromanip.control.pwm import (
 from neuromanip.control.svd_reduction import reduce_network
 from neuromanip.errors import UserError
 from neuromanip.nets.generalised import eq10_update
-from neuromanip.sim.sma_hand import SMAHand
-from neuromanip.sim.sma_wire import WireConfig
+from neuromanip.sim.sma.hand import SMAHand
+from neuromanip.sim.sma.wire import WireConfig
 
 
 def _controller(batch: int = 1, **overrides: object) -> PWMController:

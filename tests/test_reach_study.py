@@ -18,7 +18,7 @@ from neuromanip.cli import app
 from neuromanip.rl import DQNConfig, load_policy
 from neuromanip.runs import load_checkpoint, read_jsonl
 from neuromanip.sim.planar_arm import ArmConfig
-from neuromanip.studies.reach import ReachTraining
+from neuromanip.studies.reach.training import ReachTraining
 
 TINY_ARM = {"n_joints": 2, "max_steps": 20}
 TINY_DQN = {"width": 16, "envs_per_network": 4, "batch_size": 16, "budget_episodes": 24}

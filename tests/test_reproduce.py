@@ -13,8 +13,8 @@ from typer.testing import CliRunner
 from neuromanip.cli import app
 from neuromanip.executors import LocalExecutor, RayExecutor, make_executor
 from neuromanip.runs import load_checkpoint
-from neuromanip.studies import reach_part
-from neuromanip.studies.reproduce import PARTS, _critical_path_s, parse_only, reproduce
+from neuromanip.studies.reach import part as reach_part
+from neuromanip.reproduce import PARTS, _critical_path_s, parse_only, reproduce
 
 CHROMIUM = shutil.which("chromium")
 FLAGS = [

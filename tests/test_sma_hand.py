@@ -8,7 +8,7 @@ import pytest
 
 from neuromanip.config import with_overrides
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import (
+from neuromanip.sim.sma.hand import (
     DEFAULT_ACTUATORS,
     JOINT_NAMES,
     HandConfig,
@@ -225,7 +225,8 @@ def test_bad_input_is_refused_with_a_clear_error() -> None:
 def test_compiled_kernels_equal_their_python_source() -> None:
     """numba's machine code of the wire and hand kernels gives exactly what the same
     functions give interpreted (no fast-math: IEEE arithmetic, same libm)."""
-    from neuromanip.sim import sma_hand, sma_wire
+    from neuromanip.sim.sma import hand as sma_hand
+    from neuromanip.sim.sma import wire as sma_wire
     from neuromanip.sim.jit import HAVE_NUMBA
 
     if not HAVE_NUMBA:

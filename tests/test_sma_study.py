@@ -10,7 +10,7 @@ from typer.testing import CliRunner
 
 from neuromanip.cli_sma import register
 from neuromanip.errors import UserError
-from neuromanip.studies.sma import PAPER_FIG11, SMAStudyConfig, run_study
+from neuromanip.studies.sma.study import PAPER_FIG11, SMAStudyConfig, run_study
 
 TINY = {
     "step_s": 0.5,

@@ -7,7 +7,7 @@ import pytest
 
 from neuromanip.config import with_overrides
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_wire import (
+from neuromanip.sim.sma.wire import (
     FLEXINOL_SIZES,
     SMAWireBank,
     WireConfig,

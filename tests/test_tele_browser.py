@@ -21,8 +21,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from neuromanip.sim.dh import DHHand
-from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.sim.sma.dh import DHHand
+from neuromanip.sim.sma.hand import JOINT_NAMES
 from neuromanip.tele.viewer import HandSkeleton, wxyz_from_matrix
 
 CHROMIUM = os.environ.get("CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"

@@ -14,7 +14,7 @@ import torch
 from neuromanip.control.pwm import PWMConfig, PWMController
 from neuromanip.errors import UserError
 from neuromanip.runs import save_checkpoint, to_jsonable
-from neuromanip.sim.sma_hand import JOINT_NAMES, SMAHand
+from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
 from neuromanip.tele.controller import (
     SMA_CHECKPOINT_KIND,
     PWMAdapterConfig,

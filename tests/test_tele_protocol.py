@@ -23,7 +23,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.sim.sma.hand import JOINT_NAMES
 from neuromanip.tele import protocol as P
 from neuromanip.tele.client import TeleClient, parse_address
 from neuromanip.tele.glove import (

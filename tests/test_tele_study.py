@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from neuromanip.errors import UserError
-from neuromanip.studies.tele import SESSION_KEYS, run_piece
+from neuromanip.studies.tele.study import SESSION_KEYS, run_piece
 
 
 def test_smoke_piece_writes_merged_results_and_reuses_them(tmp_path: Path) -> None:

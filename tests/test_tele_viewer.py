@@ -10,7 +10,7 @@ from collections.abc import Callable
 import numpy as np
 import pytest
 
-from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.sim.sma.hand import JOINT_NAMES
 from neuromanip.tele.grasp_drawing import GraspHandShapes
 
 pytest.importorskip("viser")

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand_mjcf import forward_kinematics
-from neuromanip.studies.camera import demo_pose, random_poses
+from neuromanip.sim.sma.mjcf import forward_kinematics
+from neuromanip.studies.camera.study import demo_pose, random_poses
 from neuromanip.vision import estimate_joint_angles
 from neuromanip.vision.angles import (
     ESTIMATED_INDEX,

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES, HandConfig
-from neuromanip.sim.sma_hand_mjcf import (
+from neuromanip.sim.sma.hand import JOINT_NAMES, HandConfig
+from neuromanip.sim.sma.mjcf import (
     MARKER_NAMES,
     HandGeometry,
     HandScene,

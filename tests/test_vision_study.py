@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 from neuromanip.cli_camera import register
 from neuromanip.control.pwm import DEG, PWMController, Segment, run_control
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import SMAHand
-from neuromanip.studies.camera import (
+from neuromanip.sim.sma.hand import SMAHand
+from neuromanip.studies.camera.study import (
     CONDITIONS,
     CameraStudyConfig,
     condition_setup,
@@ -23,7 +23,7 @@ from neuromanip.studies.camera import (
     random_poses,
     run_camera_study,
 )
-from neuromanip.studies.camera_loop import (
+from neuromanip.studies.camera.loop import (
     SOURCES,
     ClosedLoopConfig,
     protocol_segments,
@@ -208,7 +208,7 @@ def test_one_finger_protocol_moves_finger_b_mod_4_of_hand_b() -> None:
 @pytest.mark.slow
 def test_camera_part_smoke_report(tmp_path: Path) -> None:
     from neuromanip.executors import LocalExecutor
-    from neuromanip.studies import camera_part
+    from neuromanip.studies.camera import part as camera_part
 
     report = camera_part.run(tmp_path, "smoke", LocalExecutor(workers=1))
     quantities = [row.quantity for row in report.rows]

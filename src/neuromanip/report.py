@@ -8,7 +8,6 @@ at the top the software versions and a summary.
 from __future__ import annotations
 
 import base64
-import dataclasses
 import html
 import json
 import platform
@@ -16,45 +15,11 @@ from collections.abc import Sequence
 from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
-from typing import Any, Literal
 
+from neuromanip.claims import PartReport, Row
 from neuromanip.runs import atomic_write_bytes, to_jsonable
 
-Verdict = Literal["meets", "beats", "misses", "n/a"]
 MARKS: dict[str, str] = {"meets": "✓ meets", "beats": "▲ beats", "misses": "✗ misses", "n/a": "–"}
-
-
-@dataclasses.dataclass
-class Row:
-    """One line of an ours-vs-paper table."""
-
-    quantity: str
-    paper: str
-    ours: str
-    verdict: Verdict = "n/a"
-
-
-@dataclasses.dataclass
-class Figure:
-    """A PNG figure and its caption."""
-
-    png: Path
-    caption: str
-
-
-@dataclasses.dataclass
-class PartReport:
-    """What one part of a reproduce run contributes to the report."""
-
-    name: str
-    title: str
-    seed: str
-    sample_sizes: str
-    wall_s: float
-    rows: list[Row]
-    figures: list[Figure]
-    config: dict[str, Any]
-    results: dict[str, Any]
 
 
 PACKAGES = ("neuromanip", "torch", "numpy", "scipy", "gymnasium", "mujoco", "matplotlib")

@@ -7,7 +7,6 @@ old file or the new one, never a torn one.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import os
 import tempfile
@@ -19,6 +18,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 
+from neuromanip.config import to_jsonable as to_jsonable
 from neuromanip.errors import UserError
 
 CHECKPOINT_FORMAT = "neuromanip-checkpoint"
@@ -48,23 +48,6 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> None:
         Path(tmp_name).unlink(missing_ok=True)
         raise
     _fsync_dir(target.parent)
-
-
-def to_jsonable(value: Any) -> Any:
-    """Convert dataclasses, paths, tuples and numpy/torch scalars to plain JSON values."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: to_jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, Mapping):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, Path):
-        return str(value)
-    if hasattr(value, "item") and callable(value.item) and getattr(value, "ndim", 1) == 0:
-        return value.item()
-    if hasattr(value, "tolist"):
-        return value.tolist()
-    return value
 
 
 def atomic_write_json(path: str | os.PathLike[str], obj: Any) -> None:

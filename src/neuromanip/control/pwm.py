@@ -86,8 +86,8 @@ from neuromanip.control.pwm_kernels import (
 )
 from neuromanip.errors import UserError
 from neuromanip.nets.generalised import GeneralisedNetwork, eq10_update
-from neuromanip.sim.sma_hand import SMAHand
-from neuromanip.sim.sma_wire import WireConfig, check_temperature
+from neuromanip.sim.sma.hand import SMAHand
+from neuromanip.sim.sma.wire import WireConfig, check_temperature
 
 FloatArray = NDArray[np.float64]
 DEG = math.pi / 180.0

@@ -16,7 +16,7 @@ from gymnasium import spaces
 
 from neuromanip.config import config_hash
 from neuromanip.errors import UserError
-from neuromanip.sim.grasp_hand import (
+from neuromanip.sim.grasp.hand import (
     CURL_SAMPLES,
     HOLD_SAMPLES,
     N_ACTIONS,
@@ -28,8 +28,8 @@ from neuromanip.sim.grasp_hand import (
     sense,
     trial_slipped,
 )
-from neuromanip.sim.grasp_objects import TEST_OBJECTS, TRAINING_OBJECTS, ObjectSpec
-from neuromanip.sim.tactile import COUNTS_MAX, N_SENSORS, TactileConfig
+from neuromanip.sim.grasp.objects import TEST_OBJECTS, TRAINING_OBJECTS, ObjectSpec
+from neuromanip.sim.grasp.tactile import COUNTS_MAX, N_SENSORS, TactileConfig
 
 HAND_FIELDS = tuple(f.name for f in dataclasses.fields(GraspHandConfig))
 TACTILE_FIELDS = tuple(f.name for f in dataclasses.fields(TactileConfig))

@@ -37,7 +37,7 @@ from numpy.typing import NDArray
 from neuromanip.config import check_range, knob, with_overrides
 from neuromanip.control.pwm import NOISY_SENSOR, PWMConfig, PWMController
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import SMAHand
+from neuromanip.sim.sma.hand import SMAHand
 
 FloatArray = NDArray[np.float64]
 ControllerKind = Literal["pwm", "pi"]

@@ -42,7 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import SMAHand
+from neuromanip.sim.sma.hand import SMAHand
 
 FloatArray = NDArray[np.float64]
 FeedbackKind = Literal["truth", "camera"]

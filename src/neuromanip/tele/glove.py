@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.sim.sma.hand import JOINT_NAMES
 
 FloatArray = NDArray[np.float64]
 MAX_LINE_BYTES = 16 * 1024

@@ -40,7 +40,7 @@ class GraspHandShapes:
     def __init__(self) -> None:
         import mujoco
 
-        from neuromanip.sim.grasp_hand import GraspHandConfig, load_model
+        from neuromanip.sim.grasp.hand import GraspHandConfig, load_model
 
         self._mj = mujoco
         self.model = load_model(GraspHandConfig(), None)

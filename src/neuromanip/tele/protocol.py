@@ -71,7 +71,7 @@ import struct
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from neuromanip.sim.sma_hand import JOINT_NAMES
+from neuromanip.sim.sma.hand import JOINT_NAMES
 
 SCHEMA_VERSION = 1
 SERVER_NAME = "neuromanip-tele"

@@ -51,8 +51,8 @@ from numpy.typing import NDArray
 
 from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES, HandConfig, SMAHand
-from neuromanip.sim.sma_hand_mjcf import passive_pose_rad
+from neuromanip.sim.sma.hand import JOINT_NAMES, HandConfig, SMAHand
+from neuromanip.sim.sma.mjcf import passive_pose_rad
 from neuromanip.tele.controller import (
     PWMAdapterConfig,
     PWMDutyController,

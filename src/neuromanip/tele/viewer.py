@@ -38,11 +38,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.dh import N_DH, N_DIGITS, DHHand
+from neuromanip.sim.sma.dh import N_DH, N_DIGITS, DHHand
 from neuromanip.sim.planar_arm import ArmConfig
 from neuromanip.sim.planar_arm import forward_kinematics as arm_kinematics
-from neuromanip.sim.sma_hand import DIGITS, JOINT_NAMES, HandConfig
-from neuromanip.sim.sma_hand_mjcf import GREEN_PAINT, RED_PAINT, passive_pose_rad
+from neuromanip.sim.sma.hand import DIGITS, JOINT_NAMES, HandConfig
+from neuromanip.sim.sma.mjcf import GREEN_PAINT, RED_PAINT, passive_pose_rad
 from neuromanip.tele import protocol as P
 from neuromanip.tele.client import TeleClient
 

@@ -56,8 +56,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES, HandConfig
-from neuromanip.sim.sma_hand_mjcf import (
+from neuromanip.sim.sma.hand import JOINT_NAMES, HandConfig
+from neuromanip.sim.sma.mjcf import (
     FINGERS,
     HandGeometry,
     HandScene,

@@ -44,8 +44,8 @@ from numpy.typing import NDArray
 from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
 from neuromanip.sim import mujoco_arm as _gl
-from neuromanip.sim.sma_hand import HandConfig
-from neuromanip.sim.sma_hand_mjcf import HandGeometry, HandScene, SceneConfig
+from neuromanip.sim.sma.hand import HandConfig
+from neuromanip.sim.sma.mjcf import HandGeometry, HandScene, SceneConfig
 
 import mujoco  # isort: skip  (after the EGL choice made by neuromanip.sim.mujoco_arm)
 

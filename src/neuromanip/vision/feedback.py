@@ -30,8 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma_hand import JOINT_NAMES, SMAHand
-from neuromanip.sim.sma_hand_mjcf import SceneConfig
+from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
+from neuromanip.sim.sma.mjcf import SceneConfig
 from neuromanip.vision.angles import ESTIMATED_JOINTS, EstimatorConfig, JointAngleEstimator
 from neuromanip.vision.camera import TUNED_SETTINGS, HandCamera, ImageModel
 

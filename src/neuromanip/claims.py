@@ -1,0 +1,178 @@
+"""The paper's claims as data, and the rows, figures and part reports made from them.
+
+A study declares its claims (results key, the paper's value, how to compare) in its
+``claims.py``; ``StudyPart.report`` turns a finished run into the part's ``PartReport``.
+This module sits below both the studies and ``report.py``: the studies declare, the
+report only renders.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any, Literal
+
+Verdict = Literal["meets", "beats", "misses", "n/a"]
+
+
+@dataclasses.dataclass
+class Row:
+    """One line of an ours-vs-paper table."""
+
+    quantity: str
+    paper: str
+    ours: str
+    verdict: Verdict = "n/a"
+
+
+@dataclasses.dataclass
+class Figure:
+    """A PNG figure and its caption."""
+
+    png: Path
+    caption: str
+
+
+@dataclasses.dataclass
+class PartReport:
+    """What one part of a reproduce run contributes to the report."""
+
+    name: str
+    title: str
+    seed: str
+    sample_sizes: str
+    wall_s: float
+    rows: list[Row]
+    figures: list[Figure]
+    config: dict[str, Any]
+    results: dict[str, Any]
+
+
+PartRunner = Callable[[Path, str, Any], "PartReport"]
+"""A part's runner: (its folder, the scale, the executor) -> its report."""
+
+Rule = Literal["near", "higher", "lower", "at_most", "at_least", "info"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Claim:
+    """One row of a part's ours-vs-paper table.
+
+    ``rule`` says how ``results[key]`` is marked against ``target``: ``near`` (within
+    ``tol``, else beats/misses by ``higher_is_better``), ``higher``/``lower`` (meets within
+    ``tol``, beats beyond it in the good direction), ``at_most``/``at_least`` (a goal: meets
+    or misses), ``info`` (no mark).
+    """
+
+    key: str
+    quantity: str
+    paper: str
+    target: float | None = None
+    rule: Rule = "info"
+    tol: float = 0.0
+    fmt: str = "{:.3f}"
+    higher_is_better: bool = True
+
+
+def number(results: dict[str, Any], key: str) -> float | None:
+    """``results[key]`` as a float, or None when it is absent, not a number or NaN."""
+    value = results.get(key)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return None if math.isnan(value) else float(value)
+
+
+def verdict(ours: float | None, claim: Claim) -> Verdict:
+    """The mark of ``ours`` against the claim."""
+    if ours is None or claim.target is None or claim.rule == "info":
+        return "n/a"
+    target, tol = claim.target, claim.tol
+    if claim.rule == "at_most":
+        return "meets" if ours <= target + tol else "misses"
+    if claim.rule == "at_least":
+        return "meets" if ours >= target - tol else "misses"
+    if abs(ours - target) <= tol:
+        return "meets"
+    if claim.rule == "near":
+        better = ours > target if claim.higher_is_better else ours < target
+    else:
+        better = ours > target if claim.rule == "higher" else ours < target
+    return "beats" if better else "misses"
+
+
+def rows(results: dict[str, Any], claims: Sequence[Claim]) -> list[Row]:
+    """The table rows of the claims, ours formatted with each claim's ``fmt``."""
+    out = []
+    for claim in claims:
+        ours = number(results, claim.key)
+        text = "not measured" if ours is None else claim.fmt.format(ours)
+        out.append(Row(claim.quantity, claim.paper, text, verdict(ours, claim)))
+    return out
+
+
+def range_row(quantity: str, paper: dict[str, Any] | None, lo: float, hi: float) -> Row:
+    """A measured min…max beside the paper's (``paper`` has ``min_deg``/``max_deg``, or is
+    None); it meets when ours lies inside the paper's range."""
+    within = paper is not None and paper["min_deg"] <= lo and hi <= paper["max_deg"]
+    paper_text = f"{paper['min_deg']}…{paper['max_deg']}" if paper else "—"
+    return Row(quantity, paper_text, f"{lo:.1f}…{hi:.1f}", "meets" if within else "misses")
+
+
+def figures(folder: Path, captions: dict[str, str]) -> list[Figure]:
+    """The PNG figures ``folder/<stem>.png`` that exist, with their captions."""
+    return [
+        Figure(folder / f"{stem}.png", caption)
+        for stem, caption in captions.items()
+        if (folder / f"{stem}.png").exists()
+    ]
+
+
+def flat(prefix: str, results: dict[str, Any]) -> dict[str, Any]:
+    """The study's scalar results under ``<prefix>_<key>`` for the merged results.json."""
+    return {
+        f"{prefix}_{k}": v
+        for k, v in results.items()
+        if isinstance(v, int | float | bool | str) and not k.startswith("paper_")
+    }
+
+
+@dataclasses.dataclass(frozen=True)
+class StudyPart:
+    """A study's part of ``neuromanip reproduce``: its report facts (title, seed file,
+    claims, figure captions), its wall-time estimates per scale, the parts it needs
+    first, and the runner ``(out, scale, executor) -> PartReport``."""
+
+    name: str
+    title: str
+    seed: str
+    claims: tuple[Claim, ...]
+    captions: dict[str, str]
+    # Single-core wall-time estimates (s) on the 2-core reference machine, per scale.
+    estimates_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    needs: tuple[str, ...] = ()
+    runner: PartRunner | None = None
+
+    def report(
+        self,
+        results: dict[str, Any],
+        figure_dir: Path,
+        *,
+        wall_s: float,
+        sample_sizes: str,
+        config: dict[str, Any],
+        extra_rows: Sequence[Row] = (),
+    ) -> PartReport:
+        """The part's report from the study's results and its figure folder."""
+        return PartReport(
+            name=self.name,
+            title=self.title,
+            seed=self.seed,
+            sample_sizes=sample_sizes,
+            wall_s=wall_s,
+            rows=[*rows(results, self.claims), *extra_rows],
+            figures=figures(figure_dir, self.captions),
+            config=config,
+            results=flat(self.name, results),
+        )

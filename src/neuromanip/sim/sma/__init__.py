@@ -1,0 +1,1 @@
+"""(package exports are set below)."""
