@@ -37,11 +37,15 @@ lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff format --check src tests benchmarks
 	$(VENV)/bin/mypy
 
+# Both cores: two pytest-xdist workers, a test file per worker at a time (module
+# fixtures, such as a trained network, are built once).
+PYTEST_WORKERS ?= 2
+
 test: lint
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist loadfile
 
 test-slow: $(VENV)/.installed-test
-	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q -m slow
+	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist loadfile -m slow
 
 clean:
 	rm -rf $(VENV) build src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -1,6 +1,6 @@
 """Round-trip latency and state throughput of the telemanipulation server on loopback.
 
-The server runs in its own process (``neuromanip tele serve`` through ``cli_tele``, camera
+The server runs in its own process (``neuromanip tele serve``, camera
 off); ``--clients`` operators (default 10) connect from this process. Each sends a
 reference at ``--send-hz`` (default 50 Hz, a glove's rate) and a ping every 100 ms, and
 reads every state message. Measured per client:
@@ -43,11 +43,9 @@ import numpy as np
 from neuromanip.tele.client import TeleClient
 
 SERVE = """
-import sys, typer
-from neuromanip.cli_tele import register
-app = typer.Typer()
-register(app)
-app(["tele", "serve", "--port", "0", "--camera-hz", "0", "--publish-hz", sys.argv[1],
+import sys
+from neuromanip.cli import main
+main(["tele", "serve", "--port", "0", "--camera-hz", "0", "--publish-hz", sys.argv[1],
      "--duration-s", sys.argv[2], "--controller", sys.argv[3], "--feedback", sys.argv[4]])
 """
 

@@ -8,26 +8,22 @@ import math
 import numpy as np
 import pytest
 
-from neuromanip.analysis.projection import (
-    INPUT_TRANSFORMS,
-    METHODS,
+import neuromanip.analysis
+import neuromanip.analysis.projection
+from neuromanip.analysis.lasso import lasso_objective, nonneg_lasso, nonneg_lasso_gram
+from neuromanip.analysis.projection import METHODS, cross_distance, project
+from neuromanip.analysis.projection_metrics import (
     coverage,
-    cross_distance,
-    lasso_objective,
     layer_errors,
     layer_projection,
-    nonneg_lasso,
-    nonneg_lasso_gram,
     normalized_error,
-    project,
     projection_metrics,
     saturation,
-    scale_columns,
-    transform_angles,
-    transform_observations,
 )
+from neuromanip.analysis.scaling import scale_columns
 from neuromanip.errors import UserError
 from neuromanip.sim.planar_arm import ArmConfig, fingertip, observation
+from neuromanip.sim.planar_inputs import INPUT_TRANSFORMS, transform_angles, transform_observations
 
 
 def relu_activations(rng: np.random.Generator, n: int, width: int, inputs: int = 6) -> np.ndarray:
@@ -513,3 +509,36 @@ def test_nonneg_lasso_gram_bad_input() -> None:
         nonneg_lasso_gram(np.eye(3), np.ones((3, 2)), np.ones(3), lam=1.0)
     with pytest.raises(UserError, match="λ ≥ 0"):
         nonneg_lasso_gram(np.eye(3), np.ones((3, 2)), np.ones(2), lam=float("nan"))
+
+
+def test_the_old_projection_module_and_the_package_still_name_everything() -> None:
+    """The split keeps ``analysis.projection``'s public names (re-exported) and the
+    package's lazy ``__all__`` resolves, the function ``projection_metrics`` included."""
+    old = neuromanip.analysis.projection
+    for name in (
+        "INPUT_TRANSFORMS",
+        "METHODS",
+        "PAPER_LAMBDA",
+        "InputTransform",
+        "LassoResult",
+        "Method",
+        "coverage",
+        "cross_distance",
+        "lasso_objective",
+        "layer_errors",
+        "layer_projection",
+        "nonneg_lasso",
+        "nonneg_lasso_gram",
+        "normalized_error",
+        "project",
+        "projection_metrics",
+        "saturation",
+        "scale_columns",
+        "transform_angles",
+        "transform_observations",
+    ):
+        assert hasattr(old, name), name
+    for name in neuromanip.analysis.__all__:
+        assert getattr(neuromanip.analysis, name) is not None, name
+    assert neuromanip.analysis.projection_metrics is projection_metrics
+    assert neuromanip.analysis.transform_observations is transform_observations

@@ -1,8 +1,10 @@
 """DQN: ensemble = separate runs bit for bit, exact n-step returns, replay, exploration."""
 
 import numpy as np
+import pytest
 import torch
 
+from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.rl.dqn import DQNConfig, EnsembleDQN
 from neuromanip.sim.planar_arm import ArmConfig
@@ -78,3 +80,15 @@ def test_explicit_widths_and_initial_state() -> None:
     for key, value in source.state_dict().items():
         assert torch.equal(agent.online.state_dict()[key], value)
         assert torch.equal(agent.target.state_dict()[key], value)
+
+
+def test_config_checks_keep_their_messages() -> None:
+    from neuromanip.rl.config import DQNConfig as LightDQNConfig
+
+    assert LightDQNConfig is DQNConfig
+    with pytest.raises(UserError, match=r"DQNConfig: gamma=1\.0 is outside the allowed range"):
+        DQNConfig(gamma=1.0)
+    with pytest.raises(UserError, match=r"temperature_end=2\.0 is outside the allowed range"):
+        DQNConfig(temperature_end=2.0)
+    with pytest.raises(UserError, match="--width: 50 is not allowed"):
+        DQNConfig(width=50)

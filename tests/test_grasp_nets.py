@@ -388,3 +388,18 @@ def test_bandits_learn_the_only_rewarded_action(make) -> None:  # type: ignore[n
         a = learner.select(0, rng)
         learner.update(0, a, 1.0 if a == 4 else -1.0)
     assert learner.probabilities(0)[4] > 0.9
+
+
+def test_network_configs_declare_their_ranges() -> None:
+    """The ranges live on the fields (nets.config) with the old one-line messages."""
+    from neuromanip.nets.config import RPNConfig as LightRPNConfig
+
+    assert LightRPNConfig is RPNConfig
+    with pytest.raises(UserError, match=r"CompetitiveConfig: epochs=-1 is outside the allowed"):
+        CompetitiveConfig(epochs=-1)
+    with pytest.raises(UserError, match=r"SlipNetConfig: init_range=11\.0 is outside"):
+        SlipNetConfig(init_range=11.0)
+    with pytest.raises(UserError, match=r"RPNConfig: temperature=0\.0 is outside"):
+        RPNConfig(temperature=0.0)
+    with pytest.raises(ValueError, match="needs positive widths"):
+        SlipNetConfig(hidden=(6, 0))

@@ -266,19 +266,36 @@ def test_actions_are_ordered_squeezes_beyond_contact(hand: GraspHand) -> None:
     assert list(SQUEEZE_M) == sorted(SQUEEZE_M)
 
 
-def test_a_light_grasp_drops_a_soft_object_and_a_firm_one_holds_it(hand: GraspHand) -> None:
+# A placement 1e-12 m off stands for another CPU's rounding: contacts amplify either into
+# visibly different trajectories, and the physical outcomes asserted must hold for both.
+@pytest.mark.parametrize("offset_m", [(0.0, 0.0, 0.0), (1e-12, 0.0, -1e-12)])
+def test_a_light_grasp_drops_a_soft_object_and_a_firm_one_holds_it(
+    hand: GraspHand, offset_m: tuple[float, float, float]
+) -> None:
     soft = ObjectSpec(name="soft", stiffness_n_per_m=100.0)
-    light = hand.grasp(soft, 0)
-    firm = hand.grasp(soft, 6)
+    light = hand.grasp(soft, 0, offset_m=offset_m)
+    firm = hand.grasp(soft, 6, offset_m=offset_m)
     assert trial_slipped(light, hand.config) and not trial_slipped(firm, hand.config)
     release = int(light.release_sample or 0)
     assert release == CURL_SAMPLES
     # The slipping object falls along gravity; its fingers lose contact (readings → 0).
+    # Asserted where physics leaves no doubt on any CPU: a sample that starts with the
+    # object 15 cm below where it was released (its 13 cm capsule is then far below the
+    # fingers, which span 5 cm) has no contact at all, so its forces are exactly 0. (The
+    # samples while the object slides past the fingers read forces near the 0.1 N turn-on,
+    # where the last bits of another CPU's arithmetic may decide between 0 and 1 count.)
+    fall_m = light.object_m[release, 2] - light.object_m[:, 2]
     assert light.object_m[-1, 2] < light.object_m[release, 2] - 0.05
-    after = finger_readings(sense(light, hand.tactile, None).counts)[release + 2]
-    assert after[:3].max() == 0
+    gone = np.flatnonzero(fall_m[:-1] > 0.15) + 1
+    assert gone.size >= 3  # the object is far gone well before the trial ends
+    assert light.touch_n[gone, : 3 * 8].max() == 0.0
+    readings = finger_readings(sense(light, hand.tactile, None).counts)
+    assert readings[gone, :3].max() == 0
     labels = window_slip_labels(light, hand.config, 2)
-    assert labels[release - 1] == 1 and labels[: release - 2].sum() == 0
+    # The windows that start just before and at release fall 2.5-7 mm and 9-22 mm (under
+    # perturbations of 1e-12 m; threshold 1 mm); none before release moves.
+    assert labels[release - 1] == 1 and labels[release] == 1
+    assert labels[: release - 2].sum() == 0
     # The firm grasp keeps its grip force and the fixture never moved the object before.
     assert firm.grip_n[-1] > 0.3
     assert abs(firm.object_m[-1, 2] - firm.object_m[release, 2]) < 2e-3

@@ -9,21 +9,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from neuromanip.cli_grasp import register
+import neuromanip.cli
+from neuromanip.config import at_scale
 from neuromanip.errors import UserError
 from neuromanip.runs import load_checkpoint, read_jsonl
-from neuromanip.studies.grasp.study import (
-    GraspStudy,
-    GraspStudyConfig,
-    best_pattern_accuracy,
-    binary_windows,
-    majority_patterns,
-    trial_inputs,
-    window_starts,
-)
+from neuromanip.studies.grasp.claims import CLAIMS, PAPER
+from neuromanip.studies.grasp.config import GraspStudyConfig
+from neuromanip.studies.grasp.data import binary_windows, trial_inputs, window_starts
+from neuromanip.studies.grasp.replay import iterations_to
+from neuromanip.studies.grasp.slip import best_pattern_accuracy, majority_patterns
 
 TINY = [
     "curl_repeats=1",
@@ -51,20 +47,9 @@ REQUIRED = (
 )
 
 
-def _app() -> typer.Typer:
-    app = typer.Typer()
-    register(app)
-
-    @app.callback()
-    def main() -> None:  # a group, so "grasp" is a subcommand as in neuromanip.cli
-        """test app"""
-
-    return app
-
-
 def _invoke(*args: str) -> object:
     sets = [item for pair in TINY for item in ("--set", pair)]
-    return CliRunner().invoke(_app(), ["grasp", *args, *sets, "--quiet"])
+    return CliRunner().invoke(neuromanip.cli.app, ["grasp", *args, *sets, "--quiet"])
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +74,10 @@ def test_run_folder_and_required_keys(run: Path) -> None:
         "optimal_grasp_rate_after_15",
     ):
         assert f"paper_{key}" in results
-    assert results["paper_optimal_grasp_rate_after_15"] == 0.975
+    assert results["paper_optimal_grasp_rate_after_15"] == PAPER["optimal_grasp_rate_after_15"]
+    for claim in CLAIMS:  # the paper's numbers are typed once, in claims.PAPER
+        if claim.target is not None:
+            assert claim.target in PAPER.values(), claim.key
     assert results["new_object_experiments"] == 3 and results["hardness_neurons"] == 6
     assert 0.0 <= results["slip_accuracy"] <= 1.0
     assert 0.0 <= results["optimal_grasp_rate_after_15"] <= 1.0
@@ -122,9 +110,11 @@ def test_run_folder_and_required_keys(run: Path) -> None:
     )
     assert set(results["rpn_epochs_sweep"]) == {"epochs1", "epochs10"}
     table = (run / "ours_vs_paper.md").read_text()
-    assert "| slip network mean output with slip | 0.9863 |" in table
+    assert "| slip network: mean output with slip | 0.9863 |" in table
     stages = [r.get("stage") for r in read_jsonl(run / "metrics.jsonl")]
     assert {"data", "hardness", "slip", "rpn_sweep", "learner"} <= set(stages)
+    for phase in ("data", "hardness", "slip", "ground_truth", "grasping"):
+        assert (run / "phases" / f"{phase}.json").is_file(), phase
 
 
 @pytest.mark.slow
@@ -142,7 +132,7 @@ def test_checkpoints_are_safetensors_and_resume_reuses_the_data(run: Path) -> No
     load_checkpoint(run / "checkpoints" / "slip.safetensors", kind="grasp-slip")
     before = json.loads((run / "results.json").read_text())
     again = _invoke("--out", str(run), "--seed", "3")
-    assert again.exit_code == 2 and "--resume" in again.output  # type: ignore[attr-defined]
+    assert again.exit_code == 2 and "--force" in again.output  # type: ignore[attr-defined]
     resumed = _invoke("--out", str(run), "--seed", "3", "--resume")
     assert resumed.exit_code == 0, resumed.output  # type: ignore[attr-defined]
     after = json.loads((run / "results.json").read_text())
@@ -154,7 +144,7 @@ def test_checkpoints_are_safetensors_and_resume_reuses_the_data(run: Path) -> No
     ):
         assert after[key] == before[key], key  # seeded: the same numbers
     changed = _invoke("--out", str(run), "--seed", "4", "--resume")
-    assert changed.exit_code == 2 and "options differ" in changed.output  # type: ignore[attr-defined]
+    assert changed.exit_code == 2 and "study.seed" in changed.output  # type: ignore[attr-defined]
 
 
 def test_bad_input_is_one_line_and_status_2(tmp_path: Path) -> None:
@@ -162,12 +152,15 @@ def test_bad_input_is_one_line_and_status_2(tmp_path: Path) -> None:
     bad.write_text("<mujoco><worldbody>")
     result = _invoke("--out", str(tmp_path / "r1"), "--mjcf", str(bad))
     assert result.exit_code == 2 and "not valid MJCF" in result.output  # type: ignore[attr-defined]
+    assert not (tmp_path / "r1").exists()  # the MJCF is checked before the folder is claimed
+    app = neuromanip.cli.app
     result = CliRunner().invoke(
-        _app(), ["grasp", "--out", str(tmp_path / "r2"), "--set", "rpn_runs=-1"]
+        app, ["grasp", "--out", str(tmp_path / "r2"), "--set", "rpn_runs=-1"]
     )
     assert result.exit_code == 2 and "rpn_runs" in result.output
-    result = CliRunner().invoke(_app(), ["grasp", "--out", str(tmp_path / "r3"), "--scale", "huge"])
-    assert result.exit_code == 2 and "scale" in result.output
+    result = CliRunner().invoke(app, ["grasp", "--out", str(tmp_path / "r3"), "--scale", "huge"])
+    assert result.exit_code == 2 and "'huge' is not one of" in result.output
+    assert "smoke" in result.output and "paper" in result.output
 
 
 # --- helpers (fast) ---------------------------------------------------------------------
@@ -202,9 +195,9 @@ def test_slip_inputs_from_readings() -> None:
 
 def test_iterations_to_975() -> None:
     curve = np.array([[[0.1, 0.5, 0.98, 0.99]], [[0.1, 0.2, 0.3, 0.99]], [[0.1, 0.2, 0.3, 0.4]]])
-    median, fraction = GraspStudy.iterations_to(curve)
+    median, fraction = iterations_to(curve)
     assert median == 3.0 and fraction == pytest.approx(2 / 3)
-    assert GraspStudy.iterations_to(curve[2:]) == (None, 0.0)
+    assert iterations_to(curve[2:]) == (None, 0.0)
 
 
 def test_study_config_checks_and_scales() -> None:
@@ -212,6 +205,13 @@ def test_study_config_checks_and_scales() -> None:
         GraspStudyConfig(rpn_runs=0)
     with pytest.raises(UserError, match="slip_hidden_sweep"):
         GraspStudyConfig(slip_hidden_sweep=(0,))
-    full = GraspStudyConfig.full(seed=2)
-    assert full.seed == 2 and full.grasp_repeats > GraspStudyConfig().grasp_repeats
+    with pytest.raises(UserError, match="slip_hidden_sweep"):
+        GraspStudyConfig(slip_hidden_sweep=())
+    paper = GraspStudyConfig.paper(seed=2)
+    assert paper.seed == 2 and paper.grasp_repeats > GraspStudyConfig().grasp_repeats
     assert GraspStudyConfig().rpn_iterations == 15
+    # The scales reproduce runs and `neuromanip grasp --scale` runs are the same.
+    assert GraspStudyConfig.quick() == GraspStudyConfig()
+    assert at_scale(GraspStudyConfig, "smoke") == GraspStudyConfig.smoke()
+    assert GraspStudyConfig.smoke().rpn_runs == 2 and GraspStudyConfig.smoke().slip_seeds == 1
+    assert GraspStudyConfig.paper().rpn_runs == 200

@@ -10,31 +10,21 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-import typer
 from scipy import stats
 from typer.testing import CliRunner
 
 from neuromanip.analysis.projection import transform_observations
 from neuromanip.analysis.recording import record_activations
-from neuromanip.cli_project import register
+from neuromanip.cli import app
 from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.sim.planar_arm import ArmConfig, observation, sample_goals
-from neuromanip.studies.project.study import (
-    ProjectConfig,
-    TargetInputs,
-    config_for_scale,
-    map_pair,
-    run_study,
-)
-from neuromanip.studies.project.reuse import (
-    _t_interval,
-    _welch,
-    choose_layers,
-    logrank_p,
-    reuse_progress,
-    transplant,
-)
+from neuromanip.studies.project.config import ProjectConfig, config_for_scale
+from neuromanip.studies.project.mapping import TargetInputs, flat_activations, map_pair
+from neuromanip.studies.project.reuse import reuse_progress
+from neuromanip.studies.project.reuse_stats import logrank_p, t_interval, welch
+from neuromanip.studies.project.study import run_study
+from neuromanip.studies.project.transplant import choose_layers, transplant
 
 
 def _obs(n_joints: int, episodes: int, steps: int, seed: int) -> np.ndarray:
@@ -46,11 +36,9 @@ def _obs(n_joints: int, episodes: int, steps: int, seed: int) -> np.ndarray:
 
 
 def _inputs(net: MLPEnsemble, n_joints: int) -> TargetInputs:
-    from neuromanip.studies.project.study import _flat_activations
-
     fit, val = _obs(n_joints, 20, 10, 0), _obs(n_joints, 20, 10, 1)
     rows = np.arange(fit.shape[0] * fit.shape[1])
-    return TargetInputs(fit, val, rows, _flat_activations(net, fit), _flat_activations(net, val))
+    return TargetInputs(fit, val, rows, flat_activations(net, fit), flat_activations(net, val))
 
 
 def test_reflexive_greedy_mapping_is_exact_and_cka_of_a_network_with_itself_is_one() -> None:
@@ -114,12 +102,12 @@ def test_choose_layers_reads_the_diagonal() -> None:
 
 
 def test_intervals_match_hand_computation() -> None:
-    lo, hi = _t_interval(np.array([1.0, 2.0, 3.0]))
+    lo, hi = t_interval(np.array([1.0, 2.0, 3.0]))
     half = 4.30265273 / math.sqrt(3.0)  # t(0.975, 2) = 4.30265273 (tables) · sd 1 / √3
     assert lo is not None and hi is not None
     assert math.isclose(lo, 2.0 - half, rel_tol=1e-8) and math.isclose(hi, 2.0 + half, rel_tol=1e-8)
     x, y = np.array([10.0, 12.0, 14.0, 11.0]), np.array([20.0, 25.0, 22.0])
-    w_lo, w_hi, p = _welch(x, y)
+    w_lo, w_hi, p = welch(x, y)
     ref = stats.ttest_ind(x, y, equal_var=False)
     assert p is not None and math.isclose(p, float(ref.pvalue), rel_tol=1e-10)
     assert w_lo is not None and w_hi is not None and w_lo < x.mean() - y.mean() < w_hi
@@ -188,7 +176,7 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
     again = run_study(out, config, figures=False)
     assert {p: p.stat().st_mtime_ns for p in (out / "mappings").iterdir()} == stamps
     assert again["cells"] == results["cells"]
-    with pytest.raises(UserError, match="options differ"):
+    with pytest.raises(UserError, match=r"differs in project\.lam \(50\.0 there, 5\.0 now\)"):
         run_study(out, _smoke(lam=5.0))
     # The reuse settings may change on resume; the projections are reused.
     resized = run_study(out, _smoke(reuse=False), figures=False)
@@ -201,9 +189,11 @@ def test_study_writes_results_and_figures_and_resumes(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("overrides", "message"),
     [
-        ({"joints": (1, 3)}, "--joints"),
+        ({"joints": (1, 3)}, "joints=1 is outside"),
+        ({"joints": (3, 3)}, "--joints"),
         ({"transform": "clever"}, "transform"),
-        ({"lam": -1.0}, "--lam"),
+        ({"lam": -1.0}, "lam=-1.0 is outside"),
+        ({"lam": math.inf}, "lam=inf is outside"),
         ({"joints": (2, 3), "reuse_source_joints": 4}, "reuse_"),
         ({"networks": 0}, "networks"),
     ],
@@ -214,20 +204,46 @@ def test_bad_config_raises_a_clear_user_error(overrides: dict[str, object], mess
 
 
 def test_cli_reports_bad_input_in_one_line(tmp_path: Path) -> None:
-    app = typer.Typer()
-    register(app)
-    app.command("noop")(lambda: None)  # a second command keeps `project` a subcommand
     runner = CliRunner()
     for args, message in (
         (["--joints", "2,x"], "--joints"),
         (["--scale", "huge"], "--scale"),
-        (["--set", "lam=-2"], "--lam"),
+        (["--set", "lam=-2"], "lam=-2.0 is outside"),
     ):
-        result = runner.invoke(app, ["project", "--out", str(tmp_path / "o"), *args])
+        result = runner.invoke(app, ["reach", "project", "--out", str(tmp_path / "o"), *args])
         assert result.exit_code == 2, result.output
         assert message in result.output and "Traceback" not in result.output
 
 
-def test_scales_are_valid_configs() -> None:
+def test_scales_are_what_reproduce_ran() -> None:
+    """smoke/quick/paper equal reproduce's old configurations; full is reachable."""
+    quick = {
+        "networks": 1,
+        "prune_steps": 1,
+        "retrain_budget_episodes": 1000,
+        "prune_sample_episodes": 100,
+        "prune_analysis_episodes": 20,
+        "fit_episodes": 100,
+        "validation_episodes": 100,
+        "benchmark_lambdas": (),
+        "reuse": False,
+    }
+    smoke = {
+        "joints": (2, 3),
+        "width": 16,
+        "max_steps": 20,
+        "budget_episodes": 16,
+        "dqn_overrides": (("envs_per_network", 4), ("batch_size", 16)),
+        "include_unvalidated": True,
+        "prune_sample_episodes": 4,
+        "prune_analysis_episodes": 4,
+        "retrain_budget_episodes": 8,
+        "fit_episodes": 4,
+        "validation_episodes": 4,
+    }
+    assert ProjectConfig.quick() == ProjectConfig(**quick)  # type: ignore[arg-type]
+    assert ProjectConfig.smoke() == ProjectConfig(**{**quick, **smoke})  # type: ignore[arg-type]
+    assert ProjectConfig.paper() == ProjectConfig(networks=5, budget_episodes=70_000)
     assert config_for_scale("quick").networks == 1
     assert config_for_scale("full", networks=2).networks == 2
+    assert config_for_scale("full").arm_networks == ((2, 1),)

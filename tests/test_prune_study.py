@@ -11,18 +11,17 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
-import typer
 from typer.testing import CliRunner
 
 from neuromanip.analysis import record_activations
 from neuromanip.analysis.sampling import record_policy_activations, sample_episode_observations
-from neuromanip.cli_prune import register
+from neuromanip.cli import app
 from neuromanip.errors import UserError
 from neuromanip.nets import MLPEnsemble
 from neuromanip.rl import DQNConfig
 from neuromanip.rl.policy import save_policy
 from neuromanip.sim.planar_arm import ArmConfig
-from neuromanip.studies.prune.study import PruneConfig, PruneStudy
+from neuromanip.studies.prune import PruneConfig, PruneStudy, networks_at_scale
 
 TINY_ARM = ArmConfig(n_joints=2, max_steps=20)
 TINY_DQN = DQNConfig(
@@ -200,15 +199,16 @@ def test_existing_study_needs_resume_and_the_same_options(tmp_path: Path) -> Non
     prune = PruneConfig(steps=1, sample_episodes=5, analysis_episodes=5)
     out = tmp_path / "s"
     PruneStudy(TINY_ARM, TINY_DQN, prune, out)
-    with pytest.raises(UserError, match="already holds a pruning study"):
+    with pytest.raises(UserError, match="already holds an unfinished pruning study"):
         PruneStudy(TINY_ARM, TINY_DQN, prune, out)
-    with pytest.raises(UserError, match="options differ"):
+    differs = r"differs in prune\.analysis_episodes .*prune\.steps \(1 there, 2 now\)"
+    with pytest.raises(UserError, match=differs):
         PruneStudy(TINY_ARM, TINY_DQN, PruneConfig(steps=2), out, resume=True)
     # The τ sweep only adds jobs: --resume --sweep-tau may add it, nothing else may change.
     swept = dataclasses.replace(prune, sweep_tau=True, sweep_taus=(0.0, 0.1))
-    with pytest.raises(UserError, match="already holds a pruning study"):
+    with pytest.raises(UserError, match="already holds an unfinished pruning study"):
         PruneStudy(TINY_ARM, TINY_DQN, swept, out)
-    with pytest.raises(UserError, match="options differ"):
+    with pytest.raises(UserError, match="differs in"):
         PruneStudy(TINY_ARM, TINY_DQN, dataclasses.replace(swept, steps=2), out, resume=True)
     assert json.loads((out / "study.json").read_text())["prune"]["sweep_tau"] is False
     PruneStudy(TINY_ARM, TINY_DQN, swept, out, resume=True)
@@ -221,27 +221,61 @@ def test_existing_study_needs_resume_and_the_same_options(tmp_path: Path) -> Non
 
 
 def test_cli_bad_input_is_one_line(tmp_path: Path) -> None:
-    app = typer.Typer(pretty_exceptions_enable=False)
-    reach = typer.Typer()
-    app.add_typer(reach, name="reach")
-    register(reach)
     runner = CliRunner()
     cases = [
-        (["--tau", "1.5"], "--tau: 1.5 is not allowed; use a number in [0, 1]"),
-        (["--tau", "-0.1"], "--tau: -0.1 is not allowed"),
-        (["--steps", "0"], "--steps: 0 is not allowed"),
-        (["--sample-episodes", "0"], "--sample-episodes: 0 is not allowed"),
-        (["--retrain-budget-episodes", "0"], "--retrain-budget-episodes: 0"),
+        (["--tau", "1.5"], "tau=1.5 is outside the allowed range [0.0, 1.0]"),
+        (["--tau", "-0.1"], "tau=-0.1 is outside"),
+        (["--steps", "0"], "steps=0 is outside the allowed range [1, 20]"),
+        (["--sample-episodes", "0"], "sample_episodes=0 is outside"),
+        (["--retrain-budget-episodes", "0"], "retrain_budget_episodes=0 is outside"),
         (["--width", "50"], "--width: 50"),
-        (["--set", "sweep_taus=[0.1,2]"], "each tau must lie in [0, 1]"),
+        (["--set", "sweep_taus=[0.1,2]"], "sweep_taus=2.0 is outside the allowed range"),
+        (["--set", "tau=abc"], "tau='abc' is not a number"),
         (["--set", "tua=0.1"], "unknown key 'tua'"),
+        (["--scale", "huge"], "--scale"),
     ]
     for extra, message in cases:
         result = runner.invoke(app, ["reach", "prune", "--out", str(tmp_path / "x"), *extra])
         assert result.exit_code == 2, (extra, result.output)
         assert message in result.output, (extra, result.output)
-        assert result.output.count("\n") == 1 and "Traceback" not in result.output
+        if extra[0] != "--scale":  # typer's own error for a choice: a box of lines
+            assert result.output.count("\n") == 1
+        assert "Traceback" not in result.output
     assert not (tmp_path / "x").exists()
+
+
+def test_scales_are_what_reproduce_ran() -> None:
+    """PruneConfig.smoke/quick/paper and their networks equal reproduce's old scales."""
+    old = {
+        "quick": {
+            "steps": 3,
+            "sample_episodes": 300,
+            "analysis_episodes": 100,
+            "retrain_budget_episodes": 4000,
+            "sweep_tau": True,
+            "sweep_taus": (0.0, 0.2, 0.4),
+            "max_layer_removals": 1,
+        },
+        "paper": {"sweep_tau": True},
+        "smoke": {
+            "steps": 1,
+            "sample_episodes": 4,
+            "analysis_episodes": 4,
+            "retrain_budget_episodes": 8,
+            "sweep_tau": True,
+            "sweep_taus": (0.0, 0.2),
+            "max_layer_removals": 1,
+            "include_unvalidated": True,
+        },
+    }
+    for scale, fields in old.items():
+        assert getattr(PruneConfig, scale)() == PruneConfig(**fields)
+    smoke = networks_at_scale("smoke")
+    assert smoke.arm_config(3) == ArmConfig(n_joints=3, max_steps=20)
+    assert smoke.dqn_config() == DQNConfig(
+        width=16, networks=1, seed=0, envs_per_network=4, batch_size=16, budget_episodes=16
+    )
+    assert networks_at_scale("paper").dqn_config() == DQNConfig(width=48, networks=20, seed=0)
 
 
 # -- greedy episode sampling ---------------------------------------------------------------

@@ -488,3 +488,43 @@ def test_reading_median_equals_feeding_the_hand_computed_medians() -> None:
             ctrl.set_reference(np.full((1, 8), 30 * DEG), readings[0])
     with pytest.raises(UserError, match="reading_median_ticks"):
         PWMConfig(reading_median_ticks=0)
+
+
+def test_the_config_modules_import_no_heavy_library() -> None:
+    """The CLI reads these configurations for --help: they load no torch/scipy/numba."""
+    import subprocess
+    import sys
+
+    modules = (
+        "neuromanip.control.pwm.config",
+        "neuromanip.control.pid",
+        "neuromanip.nets.config",
+        "neuromanip.rl.config",
+    )
+    code = f"import sys\nfor m in {modules!r}: __import__(m)\nprint(' '.join(sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    heavy = {"torch", "scipy", "matplotlib", "numba", "mujoco"}
+    assert not {m.split(".")[0] for m in out.stdout.split()} & heavy
+
+
+def test_knob_ranges_keep_their_messages() -> None:
+    """Ranges declared on the fields give the old one-line errors; --help lists them."""
+    from neuromanip.config import doc_of
+    from neuromanip.control.pid import PIDConfig as LightPIDConfig
+    from neuromanip.control.pwm.config import PWMConfig as LightPWMConfig
+
+    assert LightPWMConfig is PWMConfig and LightPIDConfig is PIDConfig
+    with pytest.raises(
+        UserError, match=r"PWMConfig: settle_s=11\.0 is outside the allowed range \[0\.0, 10\.0\]"
+    ):
+        PWMConfig(settle_s=11.0)
+    with pytest.raises(
+        UserError, match=r"cool_edge_init=0\.5 is outside the allowed range \[0\.0, 0\.42\]"
+    ):
+        PWMConfig(cool_edge_init=0.5)
+    with pytest.raises(UserError, match="angle_knots=1 must be an integer of at least 2"):
+        PWMConfig(angle_knots=1)
+    with pytest.raises(UserError, match=r"PIDConfig: kd_per_deg_per_s=-1\.0 is outside"):
+        PIDConfig(kd_per_deg_per_s=-1.0)
+    assert "0.05..1" in doc_of(PWMConfig, "move_duty")
+    assert "generalised, mlp" in doc_of(PWMConfig, "network")

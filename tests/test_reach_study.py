@@ -1,5 +1,6 @@
 """Reaching study I end to end: run folder, resume (exact and after kill -9), policies."""
 
+import dataclasses
 import json
 import os
 import signal
@@ -142,7 +143,7 @@ def test_cli_protects_existing_runs_and_rejects_foreign_checkpoints(tmp_path: Pa
     assert runner.invoke(app, tiny_cli).exit_code == 0
     before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     again = runner.invoke(app, tiny_cli)
-    assert again.exit_code == 2 and "already holds a run" in again.output
+    assert again.exit_code == 2 and "already holds a finished run" in again.output
     (out / "checkpoint.safetensors").write_bytes(b"\x00" * 64)
     before[out / "checkpoint.safetensors"] = b"\x00" * 64
     foreign = runner.invoke(app, [*tiny_cli, "--resume"])
@@ -172,3 +173,49 @@ def test_a_width_48_network_passes_validation(tmp_path: Path, joints: int) -> No
     results = json.loads((tmp_path / "r" / "results.json").read_text())
     assert results["validated"] == [True]
     assert results["successes"][0] >= 279
+
+
+def test_scales_are_what_reproduce_ran() -> None:
+    """ReachStudyConfig.smoke/quick/paper equal reproduce's old reach scales."""
+    from neuromanip.studies.reach import ReachStudyConfig
+
+    smoke = ReachStudyConfig.smoke()
+    assert (smoke.joints, smoke.width, smoke.networks) == ((2, 3), 16, 1)
+    assert smoke.transfer_episodes == 2
+    assert smoke.arm_config(2) == ArmConfig(n_joints=2, max_steps=20)
+    assert smoke.dqn_config() == DQNConfig(
+        width=16, networks=1, seed=0, envs_per_network=4, batch_size=16, budget_episodes=16
+    )
+    quick, paper = ReachStudyConfig.quick(), ReachStudyConfig.paper()
+    assert quick.dqn_config() == DQNConfig(width=48, networks=1, seed=0)
+    assert (quick.joints, quick.transfer_episodes) == ((2, 3, 4), 100)
+    assert paper.dqn_config() == DQNConfig(width=48, networks=20, seed=0)
+    assert (paper.joints, paper.transfer_episodes) == ((2, 3, 4), 300)
+
+
+def test_study_run_trains_every_arm_and_refuses_another_config(tmp_path: Path) -> None:
+    from neuromanip.errors import UserError
+    from neuromanip.studies.reach import ReachStudyConfig, run
+
+    config = dataclasses.replace(ReachStudyConfig.smoke(), transfer_episodes=0)
+    results = run(config, tmp_path / "s")
+    assert json.loads((tmp_path / "s" / "results.json").read_text()) == results
+    for n in (2, 3):
+        arm = json.loads((tmp_path / "s" / f"n{n}_w16_s0" / "results.json").read_text())
+        assert results[f"reach_n{n}_validated_fraction"] == arm["validated_fraction"]
+    assert (
+        run(config, tmp_path / "s", resume=True)["reach_n2_successes_min"]
+        == (results["reach_n2_successes_min"])
+    )
+    with pytest.raises(UserError, match=r"differs in width \(16 there, 32 now\)"):
+        run(dataclasses.replace(config, width=32), tmp_path / "s", resume=True)
+
+
+def test_cli_scale_runs_the_reproduce_arm(tmp_path: Path) -> None:
+    """`reach train --scale smoke --joints 2` is the smoke scale's 2-joint piece."""
+    out = tmp_path / "r"
+    args = ["reach", "train", "--scale", "smoke", "--joints", "2", "--out", str(out)]
+    result = CliRunner().invoke(app, [*args, "--quiet", "--transfer-episodes", "0"])
+    assert result.exit_code == 0, result.output
+    saved = json.loads((out / "config.json").read_text())
+    assert saved["dqn"]["budget_episodes"] == 16 and saved["arm"]["max_steps"] == 20

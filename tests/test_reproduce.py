@@ -1,10 +1,14 @@
-"""`neuromanip reproduce`: report page (checked in headless Chromium), resume, executors."""
+"""`neuromanip reproduce`: report page (checked in headless Chromium), resume, executors,
+and the smoke-scale numbers against the snapshot taken before the study layer was
+reshaped."""
 
 import json
+import platform
 import shutil
 import subprocess
 from pathlib import Path
 
+import numpy as np
 import pytest
 import torch
 from matplotlib.image import imread
@@ -12,9 +16,12 @@ from typer.testing import CliRunner
 
 from neuromanip.cli import app
 from neuromanip.executors import LocalExecutor, RayExecutor, make_executor
+from neuromanip.reproduce import PARTS, _critical_path_s, parse_only, reproduce
 from neuromanip.runs import load_checkpoint
 from neuromanip.studies.reach import part as reach_part
-from neuromanip.reproduce import PARTS, _critical_path_s, parse_only, reproduce
+from smoke_compare import differences, results_of
+
+SNAPSHOT = Path(__file__).parent / "data" / "smoke_snapshot"
 
 CHROMIUM = shutil.which("chromium")
 FLAGS = [
@@ -47,6 +54,27 @@ def figure_count(out: Path) -> int:
     return sum(len(s["report"]["figures"]) for s in saved)
 
 
+def _cpu_model() -> str:
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return platform.processor()
+
+
+def test_smoke_numbers_are_the_snapshot(smoke_run: Path) -> None:
+    """Every results.json number of the smoke run equals the one written before the
+    studies became packages (tests/data/smoke_snapshot, main 3f7884a), wall-clock
+    measurements and the real-time tele loop excepted. Simulation and training are
+    deterministic on one machine, not across CPUs, so the exact comparison runs on the
+    kind of machine that made the snapshot and is skipped elsewhere."""
+    made = json.loads((SNAPSHOT / "MACHINE.json").read_text())
+    here = {"cpu_model": _cpu_model(), "numpy": np.__version__, "torch": torch.__version__}
+    if any(made[k] != v for k, v in here.items()):
+        pytest.skip(f"snapshot made with {made}; here {here}")
+    diffs = differences(results_of(SNAPSHOT), results_of(smoke_run))
+    assert not diffs, "\n".join(diffs[:40])
+
+
 def test_every_part_has_a_smoke_scale() -> None:
     assert list(PARTS) == SMOKE_PARTS
 
@@ -75,12 +103,14 @@ def test_rerun_reuses_the_finished_part(smoke_run: Path) -> None:
 def test_bad_options_are_one_line(tmp_path: Path) -> None:
     runner = CliRunner()
     for args, message in (
-        (["--scale", "huge"], "--scale: 'huge'"),
+        (["--scale", "huge"], "Invalid value for '--scale': Value error, 'huge' is not one of"),
         (["--only", "reach,dance"], "--only: 'dance'"),
         (["--executor", "slurm"], "--executor: 'slurm'"),
     ):
         result = runner.invoke(app, ["reproduce", "--out", str(tmp_path), *args])
         assert result.exit_code == 2 and message in result.output, result.output
+        assert "Traceback" not in result.output
+        assert len([line for line in result.output.splitlines() if message in line]) == 1
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed")

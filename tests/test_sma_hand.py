@@ -225,14 +225,15 @@ def test_bad_input_is_refused_with_a_clear_error() -> None:
 def test_compiled_kernels_equal_their_python_source() -> None:
     """numba's machine code of the wire and hand kernels gives exactly what the same
     functions give interpreted (no fast-math: IEEE arithmetic, same libm)."""
-    from neuromanip.sim.sma import hand as sma_hand
-    from neuromanip.sim.sma import wire as sma_wire
     from neuromanip.sim.jit import HAVE_NUMBA
+    from neuromanip.sim.sma import hand_kernels
+    from neuromanip.sim.sma import wire_kernels as sma_wire
+    from neuromanip.sim.sma.datasheet import WireConfig
 
     if not HAVE_NUMBA:
         pytest.skip("numba not installed: the kernels run as Python already")
     rng = np.random.default_rng(7)
-    k = sma_wire.wire_constants(sma_wire.WireConfig())
+    k = sma_wire.wire_constants(WireConfig())
     for _ in range(300):
         args = (
             float(rng.uniform(0, 1)),
@@ -251,8 +252,8 @@ def test_compiled_kernels_equal_their_python_source() -> None:
     hand_a, hand_b = SMAHand(batch=2), SMAHand(batch=2)
     duty = rng.uniform(0.6, 1, (2, 8))
     for hand, kernel in (
-        (hand_a, sma_hand._advance_kernel),
-        (hand_b, sma_hand._advance_kernel.py_func),  # type: ignore[attr-defined]
+        (hand_a, hand_kernels.advance_kernel),
+        (hand_b, hand_kernels.advance_kernel.py_func),  # type: ignore[attr-defined]
     ):
         state = [hand.wires.state, hand.angle_rad, hand.velocity_rad_s, hand.tension_n, hand.time_s]
         kernel(

@@ -5,12 +5,13 @@ import json
 from pathlib import Path
 
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from neuromanip.cli_sma import register
+import neuromanip.cli
+from neuromanip.config import SCALES
 from neuromanip.errors import UserError
-from neuromanip.studies.sma.study import PAPER_FIG11, SMAStudyConfig, run_study
+from neuromanip.studies.sma import PAPER_FIG11, SMAStudyConfig, run
+from neuromanip.studies.sma.part import config_for
 
 TINY = {
     "step_s": 0.5,
@@ -29,7 +30,7 @@ TINY = {
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
     out = tmp_path_factory.mktemp("sma") / "run"
-    results = run_study(SMAStudyConfig(**TINY, baselines=False), out_dir=out)  # type: ignore[arg-type]
+    results = run(SMAStudyConfig(**TINY, baselines=False), out)  # type: ignore[arg-type]
     return out, results
 
 
@@ -64,32 +65,25 @@ def test_results_hold_the_issue_keys_and_the_paper_numbers(tiny_run: tuple[Path,
 def test_a_finished_run_is_reused_and_not_overwritten(tiny_run: tuple[Path, dict]) -> None:
     out, results = tiny_run
     cfg = SMAStudyConfig(**TINY, baselines=False)  # type: ignore[arg-type]
-    with pytest.raises(UserError, match="already holds a run"):
-        run_study(cfg, out_dir=out)
-    again = run_study(cfg, out_dir=out, resume=True)  # every phase is reused
+    with pytest.raises(UserError, match="already holds a finished run; pass --force"):
+        run(cfg, out)
+    again = run(cfg, out, resume=True)  # every phase is reused
     again.pop("wall_s_this_session")
     expected = dict(results)
     expected.pop("wall_s_this_session")
     assert again == expected
-    with pytest.raises(UserError, match="options differ"):
-        run_study(
-            SMAStudyConfig(**{**TINY, "train_trials": 2}, baselines=False), out_dir=out, resume=True
-        )  # type: ignore[arg-type]
+    with pytest.raises(UserError, match=r"differs in study\.train_trials \(1 there, 2 now\)"):
+        run(SMAStudyConfig(**{**TINY, "train_trials": 2}, baselines=False), out, resume=True)  # type: ignore[arg-type]
 
 
 def test_cli_command_runs_and_refuses_bad_input(
     tiny_run: tuple[Path, dict], tmp_path: Path
 ) -> None:
-    app = typer.Typer()
-    register(app)
-
-    @app.command("noop")
-    def _noop() -> None:  # a second command, so typer keeps "sma" as a sub-command
-        pass
-
+    app = neuromanip.cli.app
     runner = CliRunner()
     help_text = runner.invoke(app, ["sma", "--help"]).output
     assert "--out" in help_text and "--scale" in help_text
+    assert all(scale in help_text for scale in SCALES)
     bad = runner.invoke(app, ["sma", "--out", str(tmp_path / "x"), "--scale", "huge"])
     assert bad.exit_code == 2 and "--scale" in bad.output
     bad = runner.invoke(app, ["sma", "--out", str(tmp_path / "y"), "--set", "move_duty=3"])
@@ -104,3 +98,23 @@ def test_cli_command_runs_and_refuses_bad_input(
     assert result.exit_code == 0, result.output
     assert "reused" in result.output  # progress lines name the reused phases
     assert f"Fig. 11 max |error| {results['max_abs_error_deg']:.2f} deg" in result.output
+
+
+def test_the_scales_are_the_ones_reproduce_runs() -> None:
+    # one vocabulary: `neuromanip sma --scale S` and `reproduce --scale S` build the same
+    for scale in SCALES:
+        assert config_for(scale) == getattr(SMAStudyConfig, scale)()
+    smoke, quick, paper = SMAStudyConfig.smoke(), SMAStudyConfig.quick(), SMAStudyConfig.paper()
+    assert (smoke.train_trials, smoke.fig11_ambients_c, smoke.baselines) == (1, (25.0,), False)
+    assert (quick.step_s, quick.fig11_ambients_c, quick.baselines) == (3.0, (20.0, 35.0), True)
+    assert paper.fig11_ambients_c == (15.0, 20.0, 25.0, 30.0, 35.0) and paper.train_trials == 15
+
+
+def test_knob_ranges_are_checked_on_the_field() -> None:
+    with pytest.raises(UserError, match=r"fig11_ambients_c=70.0 is outside"):
+        SMAStudyConfig(fig11_ambients_c=(20.0, 70.0))
+    with pytest.raises(UserError, match="at least one temperature"):
+        SMAStudyConfig(fig11_ambients_c=())
+    with pytest.raises(UserError, match="must be a list of numbers"):
+        SMAStudyConfig(svd_thresholds=0.1)  # type: ignore[arg-type]
+    assert SMAStudyConfig(svd_thresholds=[0, 0.5]).svd_thresholds == (0.0, 0.5)  # type: ignore[arg-type]

@@ -267,10 +267,13 @@ def test_camera_feedback_falls_back_to_the_truth_without_gl(
     try:
         assert isinstance(slave.feedback, TruthFeedback)
         status = slave.describe()["feedback"]
-        # the child dies importing mujoco, before it can answer: its traceback is on stderr
-        assert status == (
+        # the child fails opening mujoco and says why (had it died importing it, before it
+        # could answer, its traceback would be on stderr)
+        assert status in (
+            "truth (camera unavailable: RuntimeError: invalid value for environment variable "
+            "MUJOCO_GL: no-such-backend)",
             "truth (camera unavailable: the camera process stopped (exit code 1; its error "
-            "is on stderr))"
+            "is on stderr))",
         )
         assert slave.snapshot()["feedback"] == "truth"
         assert slave.feedback.pinned_pose_rad is None  # nothing pinned: no camera scene

@@ -417,11 +417,8 @@ def test_fuzzed_clients_never_crash_the_server(
 
 # ---------------------------------------------------------------------------- load
 SERVE_SCRIPT = """
-import typer
-from neuromanip.cli_tele import register
-app = typer.Typer()
-register(app)
-app(["tele", "serve", "--port", "0", "--camera-hz", "0", "--duration-s", "25"])
+from neuromanip.cli import main
+main(["tele", "serve", "--port", "0", "--camera-hz", "0", "--duration-s", "25"])
 """
 
 
@@ -566,13 +563,10 @@ def test_glove_json_lines_over_tcp() -> None:
 
 # ---------------------------------------------------------------------------- the study
 def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
-    import typer
     from typer.testing import CliRunner
 
-    from neuromanip.cli_tele import register
+    from neuromanip.cli import app
 
-    app = typer.Typer()
-    register(app)
     runner = CliRunner()
     scenario = tmp_path / "session.csv"
     assert (
@@ -581,13 +575,17 @@ def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
         ).exit_code
         == 0
     )
-    result = runner.invoke(
-        app, ["tele", "--local", "--scenario", str(scenario), "--out", str(tmp_path / "run")]
-    )
+    argv = ["tele", "--local", "--scenario", str(scenario), "--out", str(tmp_path / "run")]
+    result = runner.invoke(app, argv)
     assert result.exit_code == 0, result.output
-    results = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert "pwm_truth: sma-pwm (generalised, prior), feedback truth" in result.output
+    merged = json.loads((tmp_path / "run" / "results.json").read_text())
+    assert merged["scale"] == "custom" and merged["scenario_s"] == pytest.approx(1.5)
+    session = tmp_path / "run" / "pwm_truth"
+    results = json.loads((session / "results.json").read_text())
     for key in ("tracking_rmse_deg", "latency_ms_p50", "latency_ms_p99", "update_hz"):
         assert isinstance(results[key], float) and math.isfinite(results[key])
+        assert merged[f"pwm_truth.{key}"] == results[key]
     assert results["references_acknowledged"] == results["references_sent"] == 76
     assert 150 <= results["update_hz"] <= 210  # publish_hz 200
     assert results["latency_ms_p50"] < results["latency_ms_p99"] < 100
@@ -595,14 +593,22 @@ def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
     assert results["controller"] == "sma-pwm (generalised, prior)"
     assert results["feedback"] == "truth" and results["feedback_missing_fraction"] == 0.0
     assert 0.9 < results["sim_to_wall_ratio"] < 1.1  # the hand ran in real time
-    lines = (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()
+    lines = (session / "metrics.jsonl").read_text().splitlines()
     assert len(lines) == results["states_received"]
-    assert (tmp_path / "run" / "figures" / "tracking.png").stat().st_size > 0
+    assert (session / "figures" / "tracking.png").stat().st_size > 0
+    # a finished run is reused with --resume, never overwritten without --force
+    again = runner.invoke(app, [*argv, "--resume"])
+    assert again.exit_code == 0 and json.loads((session / "results.json").read_text()) == results
+    bad = runner.invoke(app, argv)
+    assert bad.exit_code == 2 and "--force" in bad.output
     # user mistakes: one line, exit status 2
     bad = runner.invoke(
         app, ["tele", "--local", "--scenario", str(tmp_path / "none.csv"), "--out", str(tmp_path)]
     )
     assert bad.exit_code == 2 and "cannot read" in bad.output
+    assert not (tmp_path / "config.json").exists()  # nothing was claimed
+    bad = runner.invoke(app, ["tele", "--local", "--scale", "smoke"])
+    assert bad.exit_code == 2 and "--scale needs --out" in bad.output
     bad = runner.invoke(app, ["tele", "serve", "--host", "0.0.0.0", "--port", "0"])
     assert bad.exit_code == 2 and "requires --token" in bad.output
     for args, message in (

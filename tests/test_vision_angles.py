@@ -17,11 +17,10 @@ from neuromanip.vision.angles import (
     ESTIMATED_INDEX,
     ESTIMATED_JOINTS,
     JointAngleEstimator,
-    _accepted,
-    _bias_table,
-    _resolve,
     default_estimator,
 )
+from neuromanip.vision.angles.calibration import _bias_table
+from neuromanip.vision.angles.matching import _accepted, _resolve
 from neuromanip.vision.camera import TUNED_SETTINGS, HandCamera, RenderingUnavailable
 from neuromanip.vision.segment import Blobs
 
@@ -189,3 +188,24 @@ def test_bad_pictures_are_user_errors(image: np.ndarray, message: str) -> None:
 def test_bad_passive_pose(estimator: JointAngleEstimator) -> None:
     with pytest.raises(UserError, match="passive_pose"):
         JointAngleEstimator(estimator.camera, passive_pose=np.zeros(5))
+
+
+def test_the_packages_name_every_public_object() -> None:
+    """``neuromanip.vision`` and ``neuromanip.vision.angles`` resolve every name of their
+    lazy ``__all__``; the configs import without OpenCV or MuJoCo."""
+    import subprocess
+    import sys
+
+    import neuromanip.vision
+    import neuromanip.vision.angles
+
+    for package in (neuromanip.vision, neuromanip.vision.angles):
+        for name in package.__all__:
+            assert getattr(package, name) is not None, name
+    code = (
+        "import sys; import neuromanip.vision.angles.config, neuromanip.vision.image, "
+        "neuromanip.vision.segment_config; "
+        "print(sorted({'cv2', 'mujoco', 'torch'} & set(sys.modules)))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

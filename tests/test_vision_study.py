@@ -8,27 +8,25 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import typer
 from typer.testing import CliRunner
 
-from neuromanip.cli_camera import register
+import neuromanip.cli
+from neuromanip.cli.camera import app as camera_app
 from neuromanip.control.pwm import DEG, PWMController, Segment, run_control
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import SMAHand
-from neuromanip.studies.camera.study import (
+from neuromanip.studies.camera import (
     CONDITIONS,
+    SOURCES,
     CameraStudyConfig,
+    ClosedLoopConfig,
     condition_setup,
     evaluate,
     random_poses,
-    run_camera_study,
-)
-from neuromanip.studies.camera.loop import (
-    SOURCES,
-    ClosedLoopConfig,
-    protocol_segments,
+    run,
     run_closed_loop,
 )
+from neuromanip.studies.camera.loop import protocol_segments
 from neuromanip.vision.angles import ESTIMATED_INDEX, JointAngleEstimator
 from neuromanip.vision.camera import HandCamera, RenderingUnavailable
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure, simulator_angles
@@ -46,8 +44,9 @@ def test_study_writes_results_and_figures(tmp_path: Path) -> None:
     config = CameraStudyConfig(
         poses=4, speed_frames=4, conditions=("box", "copper"), closed_loop=False
     )
-    run_camera_study(config, tmp_path)
+    returned = run(config, tmp_path)
     results = json.loads((tmp_path / "results.json").read_text())
+    assert returned == results
     for key in ("median_error_deg", "max_error_deg", "missing_rate", "conditions"):
         assert key in results
     assert results["segment_fps"] > 0 and results["render_fps"] > 0
@@ -65,6 +64,7 @@ def test_study_writes_results_and_figures(tmp_path: Path) -> None:
     ):
         assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 0
     assert json.loads((tmp_path / "config.json").read_text())["camera_study"]["poses"] == 4
+    assert (tmp_path / "phases" / "sequence.json").exists()
 
 
 def test_random_poses_are_seeded_and_within_limits() -> None:
@@ -85,39 +85,54 @@ def test_bad_study_options() -> None:
         CameraStudyConfig(poses=0)
 
 
-def _app() -> typer.Typer:
-    app = typer.Typer()
+def test_scales_are_what_reproduce_ran() -> None:
+    assert CameraStudyConfig.smoke() == CameraStudyConfig(
+        poses=2, speed_frames=5, loop_hands=1, loop_train_trials=0, loop_step_s=0.5,
+        loop_rest_s=0.2,
+    )  # fmt: skip
+    assert CameraStudyConfig.quick() == CameraStudyConfig(
+        poses=20, speed_frames=100, loop_hands=1, loop_train_trials=3
+    )
+    assert CameraStudyConfig.paper() == CameraStudyConfig(poses=500, speed_frames=300)
+    with pytest.raises(UserError, match="loop_step_s"):
+        CameraStudyConfig(loop_step_s=0.0)  # refused before anything runs
 
-    @app.callback()
-    def main() -> None:
-        """Test app."""
 
-    register(app)
-    return app
+def test_a_finished_run_is_kept_resumed_or_forced(tmp_path: Path) -> None:
+    config = CameraStudyConfig(poses=2, speed_frames=2, conditions=("box",), closed_loop=False)
+    first = run(config, tmp_path)
+    assert (tmp_path / "phases" / "condition_box.json").exists()
+    with pytest.raises(UserError, match="--force"):
+        run(config, tmp_path)
+    assert run(config, tmp_path, resume=True) == first  # reused as it is
+    with pytest.raises(UserError, match="poses"):
+        run(CameraStudyConfig(poses=3, conditions=("box",)), tmp_path, resume=True)
+    (tmp_path / "results.json").unlink()  # interrupted before the results: phases reused
+    again = run(config, tmp_path, resume=True)
+    assert again["conditions"] == first["conditions"]
+    forced = run(CameraStudyConfig(poses=3, speed_frames=2, conditions=("box",),
+                                   closed_loop=False), tmp_path, force=True)  # fmt: skip
+    assert forced["poses"] == 3
 
 
 def test_camera_command(tmp_path: Path) -> None:
     out = tmp_path / "run"
+    args = ["camera", "--out", str(out), "--scale", "smoke", "--poses", "2", "--quiet"]
     result = CliRunner().invoke(
-        _app(),
-        [
-            "camera",
-            "--out",
-            str(out),
-            "--poses",
-            "2",
-            "--speed-frames",
-            "2",
-            "--condition",
-            "box",
-            "--no-closed-loop",
-        ],
+        neuromanip.cli.app,
+        [*args, "--speed-frames", "2", "--condition", "box", "--no-closed-loop"],
     )
     assert result.exit_code == 0, result.output
     assert "median error" in result.output
     assert set(json.loads((out / "results.json").read_text())["conditions"]) == {"box"}
-    bad = CliRunner().invoke(_app(), ["camera", "--out", str(out), "--condition", "fog"])
+    again = CliRunner().invoke(camera_app, args[1:])
+    assert again.exit_code == 2 and "--force" in again.output
+    bad = CliRunner().invoke(camera_app, ["--out", str(out), "--condition", "fog"])
     assert bad.exit_code == 2 and "unknown condition 'fog'" in bad.output
+    bad = CliRunner().invoke(camera_app, ["--out", str(out), "--set", "fog=1"])
+    assert bad.exit_code == 2 and "unknown key 'fog'" in bad.output
+    bad = CliRunner().invoke(camera_app, ["--out", str(out), "--scale", "huge"])
+    assert bad.exit_code == 2
 
 
 def test_camera_as_measure_angles() -> None:
@@ -210,7 +225,8 @@ def test_camera_part_smoke_report(tmp_path: Path) -> None:
     from neuromanip.executors import LocalExecutor
     from neuromanip.studies.camera import part as camera_part
 
-    report = camera_part.run(tmp_path, "smoke", LocalExecutor(workers=1))
+    assert camera_part.PART.runner is not None
+    report = camera_part.PART.runner(tmp_path, "smoke", LocalExecutor(workers=1))
     quantities = [row.quantity for row in report.rows]
     assert "green box: median joint-angle error (deg)" in quantities
     for source in ("camera", "noisy_truth", "camera_tolerant", "noisy_truth_tolerant"):

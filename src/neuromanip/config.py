@@ -118,9 +118,9 @@ def doc_of(cls: type, name: str) -> str:
             text = str(f.metadata.get("doc", ""))
             bounds, choices = allowed(cls, f)
             if choices is not None:
-                text += f" [one of: {', '.join(str(c) for c in choices)}]"
+                text += f" (one of: {', '.join(str(c) for c in choices)})"
             elif bounds is not None:
-                text += f" [range {bounds[0]:g}..{bounds[1]:g}]"
+                text += f" (range {bounds[0]:g}..{bounds[1]:g})"
             return text
     raise KeyError(name)
 

@@ -16,29 +16,21 @@ that one has finished, and reads its folder, a sibling of its own.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import time
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ThreadPoolExecutor, wait
 from pathlib import Path
-from types import ModuleType
 from typing import Any
 
-from neuromanip.config import config_hash
+from neuromanip.claims import Figure, PartReport, Row, StudyPart
+from neuromanip.config import SCALES, config_hash
 from neuromanip.errors import UserError
 from neuromanip.executors import Prioritised
-from neuromanip.claims import Figure, PartReport, Row
 from neuromanip.report import write_report
 from neuromanip.runs import atomic_write_json, to_jsonable
-from neuromanip.studies.camera import part as camera_part
-from neuromanip.studies.grasp import part as grasp_part
-from neuromanip.studies.project import part as project_part
-from neuromanip.studies.prune import part as prune_part
-from neuromanip.studies.reach import part as reach_part
-from neuromanip.studies.sma import part as sma_part
-from neuromanip.studies.tele import part as tele_part
 
-PartRunner = Callable[[Path, str, Any], PartReport]
 Log = Callable[[str], None]
 # Progress events: (part, state) with state one of waiting, running, reused, done.
 Progress = Callable[[str, str], None]
@@ -48,34 +40,29 @@ def _no_progress(name: str, state: str) -> None:
     """The default progress sink: nothing."""
 
 
-@dataclasses.dataclass(frozen=True)
-class PartSpec:
-    """One part: how to run it, what it needs first, and its wall-time estimates."""
-
-    run: PartRunner
-    # Wall-time estimates on 2 CPU cores (seconds), stated before a run starts; a scale
-    # missing here is one the part does not have.
-    estimates_s: dict[str, float]
-    needs: tuple[str, ...] = ()
-
-
-def _spec(module: ModuleType) -> PartSpec:
-    return PartSpec(
-        run=module.run, estimates_s=module.ESTIMATES_S, needs=getattr(module, "NEEDS", ())
-    )
-
-
-# In the order of the report: seed 001 (reach...), seed 000 (grasp), seed 002 (sma...).
-PARTS: dict[str, PartSpec] = {
-    "reach": _spec(reach_part),
-    "prune": _spec(prune_part),
-    "project": _spec(project_part),
-    "grasp": _spec(grasp_part),
-    "sma": _spec(sma_part),
-    "camera": _spec(camera_part),
-    "tele": _spec(tele_part),
+# The parts registry, as Gymnasium's: a name maps to the module that declares the part
+# (``PART``, a ``StudyPart``). In the order of the report: seed 001 (reach, prune,
+# project), seed 000 (grasp), seed 002 (sma, camera, tele). A new study adds one line.
+PART_MODULES: dict[str, str] = {
+    "reach": "neuromanip.studies.reach.part",
+    "prune": "neuromanip.studies.prune.part",
+    "project": "neuromanip.studies.project.part",
+    "grasp": "neuromanip.studies.grasp.part",
+    "sma": "neuromanip.studies.sma.part",
+    "camera": "neuromanip.studies.camera.part",
+    "tele": "neuromanip.studies.tele.part",
 }
-SCALES = ("quick", "paper", "smoke")
+
+
+def load_part(name: str) -> StudyPart:
+    """The declaration of part ``name`` (``PART`` of its module)."""
+    part: StudyPart = importlib.import_module(PART_MODULES[name]).PART
+    if part.runner is None or part.name != name:
+        raise RuntimeError(f"{PART_MODULES[name]}.PART does not declare the {name!r} part")
+    return part
+
+
+PARTS: dict[str, StudyPart] = {name: load_part(name) for name in PART_MODULES}
 
 
 def parse_only(only: str | None, scale: str = "quick") -> list[str]:
@@ -130,7 +117,9 @@ def _run_part(
         return report
     log(f"{name}: running")
     progress(name, "running")
-    report = PARTS[name].run(part_dir, scale, executor)
+    runner = PARTS[name].runner
+    assert runner is not None
+    report = runner(part_dir, scale, executor)
     saved = {"hash": digest, "report": dataclasses.asdict(report)}
     atomic_write_json(part_dir / "part.json", saved)
     log(f"{name}: done in {report.wall_s:.0f} s")

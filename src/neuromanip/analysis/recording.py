@@ -2,9 +2,10 @@
 
 The seed (001, §4) records every hidden neuron's activation at every step of m sample
 episodes. Here the episodes are given as their observations, ``episodes × steps ×
-obs_dim``, and the network is run on all of them in batches without gradients. The
-issue's form ``record_activations(policy_or_checkpoint, env_id, episodes, seed)`` rolls
-the network's own greedy episodes out first (``analysis.sampling``).
+obs_dim``, and the network is run on all of them in batches without gradients. Rolling
+the network's own greedy episodes out first, and the issue's combined form
+``record_activations(policy_or_checkpoint, env_id, episodes, seed)``, are in
+``analysis.sampling``, which calls this module (never the other way round).
 """
 
 from __future__ import annotations
@@ -25,22 +26,14 @@ _BATCH_ROWS = 16384
 
 def record_activations(
     net: MLPEnsemble | str | Path,
-    observations: ArrayLike | str,
-    episodes: int | None = None,
-    seed: int | None = None,
+    observations: ArrayLike,
     *,
     members: Sequence[int] | None = None,
 ) -> list[NDArray[np.float32]]:
-    """Post-ReLU activations of every hidden layer for a batch of episodes.
+    """Post-ReLU activations of every hidden layer for given episodes.
 
-    Two call forms:
-
-    * ``record_activations(net, observations)``: the network run on given episodes.
-    * ``record_activations(policy_or_checkpoint, env_id, episodes, seed)`` (the issue's
-      interface): the network's own greedy sample episodes on the Gymnasium id
-      ``env_id`` are rolled out first
-      (:func:`neuromanip.analysis.sampling.record_policy_activations`; ``episodes``
-      defaults to the paper's m = 500, ``seed`` to 0).
+    (To roll the network's own greedy episodes out first, see
+    :func:`neuromanip.analysis.sampling.record_policy_activations`.)
 
     Args:
         net: the ensemble, or a policy file / run folder written by ``neuromanip reach
@@ -50,10 +43,7 @@ def record_activations(
         observations: network inputs, either ``episodes × steps × obs_dim`` (the same
             episodes for every recorded member) or ``M × episodes × steps × obs_dim`` with
             one set of episodes per ensemble member (M = ``net.members``, indexed by
-            member id), finite values in the network's input units; or a Gymnasium id
-            (a string) for the second call form.
-        episodes: sample episodes per member (second form only).
-        seed: seed of the sample episodes (second form only).
+            member id), finite values in the network's input units.
         members: member ids to record (default: all, in order).
 
     Returns:
@@ -65,14 +55,6 @@ def record_activations(
         UserError: observations of the wrong shape or width, NaN/inf, or a member id out
             of range.
     """
-    if isinstance(observations, str):
-        return _record_policy(net, observations, episodes, seed, members)
-    if episodes is not None or seed is not None:
-        raise UserError(
-            "record_activations: episodes and seed belong to the env_id form "
-            "record_activations(policy, env_id, episodes, seed); with given observations "
-            "leave them out"
-        )
     if not isinstance(net, MLPEnsemble):
         from neuromanip.rl.policy import load_network
 
@@ -131,30 +113,6 @@ def _member_ids(net: MLPEnsemble, members: Sequence[int] | None) -> list[int]:
     if bad:
         raise UserError(f"member ids {bad} out of range for an ensemble of {net.members}")
     return ids
-
-
-def _record_policy(
-    source: MLPEnsemble | str | Path,
-    env_id: str,
-    episodes: int | None,
-    seed: int | None,
-    members: Sequence[int] | None,
-) -> list[NDArray[np.float32]]:
-    """The env_id form of :func:`record_activations`: roll out, then record."""
-    from neuromanip.analysis.sampling import record_policy_activations
-
-    episodes = 500 if episodes is None else episodes  # the paper's m = 500
-    layers = record_policy_activations(source, env_id, episodes, 0 if seed is None else seed)
-    if members is None:
-        return layers
-    count = layers[0].shape[0]
-    ids = [int(k) for k in members]
-    if not ids:
-        raise UserError("record_activations: members is empty")
-    bad = [k for k in ids if not 0 <= k < count]
-    if bad:
-        raise UserError(f"member ids {bad} out of range for an ensemble of {count}")
-    return [np.ascontiguousarray(a[ids]) for a in layers]
 
 
 def episode_activations(

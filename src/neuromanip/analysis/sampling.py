@@ -2,7 +2,8 @@
 
 The seed records neuron activations over m sample episodes of a trained network's own
 greedy behaviour (m = 500 for the analysis of Figure 2, m = 300 for pruning, §5). This
-module rolls those episodes out and hands them to :func:`record_activations`:
+module rolls those episodes out and hands them to
+:func:`analysis.recording.record_activations`:
 
 * :func:`sample_episode_observations` — greedy episodes of every member (or one member)
   of an :class:`MLPEnsemble`, or of a saved policy file / run folder, on the fast planar
@@ -14,6 +15,11 @@ module rolls those episodes out and hands them to :func:`record_activations`:
   episodes above (or, for another registered Gymnasium id such as
   ``neuromanip/ReachPlanarMuJoCo-v0``, episodes stepped through Gymnasium one at a time),
   then every hidden layer's activations on them.
+* :func:`record_activations` — the issue's combined form: ``record_activations(net,
+  observations)`` records given episodes (:func:`analysis.recording.record_activations`),
+  ``record_activations(policy_or_checkpoint, env_id, episodes, seed)`` rolls out first
+  (:func:`record_policy_activations`). The package exports this one as
+  ``neuromanip.analysis.record_activations``.
 
 Randomness. The batched path draws member m's start poses and goals from
 ``numpy.random.default_rng([seed, m])``; the Gymnasium path seeds the first ``reset`` with
@@ -28,14 +34,15 @@ early, so every episode has the same length.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
-from neuromanip.analysis.recording import record_activations
+from neuromanip.analysis import recording
 from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.rl.validation import greedy_actions
@@ -128,8 +135,9 @@ def record_policy_activations(
         member: record only this member.
 
     Returns:
-        As :func:`record_activations`: one float32 array per hidden layer, ``members ×
-        episodes × steps × width_l`` (members = 1 with ``member``); post-ReLU activations.
+        As :func:`analysis.recording.record_activations`: one float32 array per hidden
+        layer, ``members × episodes × steps × width_l`` (members = 1 with ``member``);
+        post-ReLU activations.
     """
     net, arm_config = _resolve(policy_or_checkpoint, n_joints, arm)
     if env_id == FAST_ENV_ID:
@@ -137,8 +145,8 @@ def record_policy_activations(
             net, episodes=episodes, seed=seed, arm=arm_config, member=member
         )
         if member is not None:
-            return record_activations(net, obs, members=[int(member)])
-        return record_activations(net, obs)
+            return recording.record_activations(net, obs, members=[int(member)])
+        return recording.record_activations(net, obs)
     ids = list(range(net.members)) if member is None else [int(member)]
     if any(not 0 <= m < net.members for m in ids):
         raise UserError(f"member {member} out of range for an ensemble of {net.members}")
@@ -147,7 +155,62 @@ def record_policy_activations(
     )
     full = np.zeros((net.members, *per_member.shape[1:]), dtype=np.float32)
     full[ids] = per_member
-    return record_activations(net, full, members=ids)
+    return recording.record_activations(net, full, members=ids)
+
+
+def record_activations(
+    net: NetworkSource,
+    observations: ArrayLike | str,
+    episodes: int | None = None,
+    seed: int | None = None,
+    *,
+    members: Sequence[int] | None = None,
+) -> list[NDArray[np.float32]]:
+    """Post-ReLU activations of every hidden layer, in either of the issue's two forms.
+
+    * ``record_activations(net, observations)``: the network run on given episodes
+      (:func:`neuromanip.analysis.recording.record_activations`, which documents the
+      arguments and the result).
+    * ``record_activations(policy_or_checkpoint, env_id, episodes, seed)``: the network's
+      own greedy sample episodes on the Gymnasium id ``env_id`` are rolled out first
+      (:func:`record_policy_activations`; ``episodes`` defaults to the paper's m = 500,
+      ``seed`` to 0), then ``members`` (default: all) are kept.
+
+    Raises:
+        UserError: ``episodes`` or ``seed`` with given observations, or as the two
+            functions above.
+    """
+    if isinstance(observations, str):
+        return _record_policy(net, observations, episodes, seed, members)
+    if episodes is not None or seed is not None:
+        raise UserError(
+            "record_activations: episodes and seed belong to the env_id form "
+            "record_activations(policy, env_id, episodes, seed); with given observations "
+            "leave them out"
+        )
+    return recording.record_activations(net, observations, members=members)
+
+
+def _record_policy(
+    source: NetworkSource,
+    env_id: str,
+    episodes: int | None,
+    seed: int | None,
+    members: Sequence[int] | None,
+) -> list[NDArray[np.float32]]:
+    """The env_id form of :func:`record_activations`: roll out, then record."""
+    episodes = 500 if episodes is None else episodes  # the paper's m = 500
+    layers = record_policy_activations(source, env_id, episodes, 0 if seed is None else seed)
+    if members is None:
+        return layers
+    count = layers[0].shape[0]
+    ids = [int(k) for k in members]
+    if not ids:
+        raise UserError("record_activations: members is empty")
+    bad = [k for k in ids if not 0 <= k < count]
+    if bad:
+        raise UserError(f"member ids {bad} out of range for an ensemble of {count}")
+    return [np.ascontiguousarray(a[ids]) for a in layers]
 
 
 def _resolve(

@@ -68,8 +68,12 @@ class LazyGroup(TyperGroup):
         shadow.format_help(ctx, formatter)
 
 
+# Plain (click) help and errors rather than rich panels: a usage error is then one
+# "Error: ..." line naming the option, the value and what is allowed, and the help
+# draws in a fraction of the time.
 app = typer.Typer(
     cls=LazyGroup,
+    rich_markup_mode=None,
     help="Neural-network learning and control of robot hands and arms.",
     no_args_is_help=True,
     add_completion=False,

@@ -1,67 +1,92 @@
-"""The ``neuromanip camera`` command (seed 002, section 7: camera feedback).
+"""The ``neuromanip camera`` command (seed 002, section 7: camera feedback)::
 
-``cli.py`` adds it with ``register(app)``::
+    neuromanip camera --out DIR [--scale smoke|quick|paper] [--poses N] [--seed S]
+                      [--speed-frames N] [--condition NAME ...] [--no-closed-loop]
+                      [--loop-hands N] [--loop-train-trials N] [--set KEY=VALUE ...]
+                      [--resume | --force] [--quiet]
 
-    neuromanip camera --out DIR [--poses N] [--seed S] [--condition NAME ...]
-                      [--no-closed-loop] [--loop-hands N] [--loop-train-trials N]
-
-It writes ``DIR/results.json`` (``median_error_deg``, ``max_error_deg``, ``missing_rate``,
-the per-condition breakdown ``conditions``, ``segment_fps``, ``render_fps``) and the
-Figure 13–18 pictures under ``DIR/figures``, and the Figure 11 closed loop through the
-camera (``closed_loop_max_error_deg_camera`` next to ``..._truth``). Rendering needs an
-OpenGL context: on a machine without a display set ``MUJOCO_GL=egl``.
+``--scale`` picks ``CameraStudyConfig.smoke/quick/paper()`` (the configuration
+``neuromanip reproduce --scale`` runs); the other options override its fields. It writes
+``DIR/results.json`` (``median_error_deg``, ``max_error_deg``, ``missing_rate``, the
+per-condition breakdown ``conditions``, ``segment_fps``, ``render_fps``), the Figure 13-18
+pictures under ``DIR/figures`` and the Figure 11 closed loop through the camera
+(``closed_loop_max_error_deg_camera`` next to ``..._truth``). Rendering needs an OpenGL
+context: on a machine without a display set ``MUJOCO_GL=egl``.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice
 from neuromanip.config import doc_of
-from neuromanip.studies.camera.study import CONDITIONS, CameraStudyConfig
+from neuromanip.studies.camera.config import CONDITIONS, CameraStudyConfig
+
+
+def _doc(name: str) -> str:
+    """The field's help, with its range."""
+    return f"{doc_of(CameraStudyConfig, name)} (default: the scale's)"
 
 
 def camera(
     out: Annotated[Path, typer.Option(help="run folder to write (config, results, figures)")],
-    poses: Annotated[
-        int, typer.Option(help=doc_of(CameraStudyConfig, "poses"))
-    ] = CameraStudyConfig.poses,
-    seed: Annotated[int, typer.Option(help=doc_of(CameraStudyConfig, "seed"))] = 0,
-    speed_frames: Annotated[
-        int, typer.Option(help=doc_of(CameraStudyConfig, "speed_frames"))
-    ] = CameraStudyConfig.speed_frames,
-    closed_loop: Annotated[
-        bool, typer.Option(help=doc_of(CameraStudyConfig, "closed_loop"))
-    ] = CameraStudyConfig.closed_loop,
-    loop_hands: Annotated[
-        int, typer.Option(help=doc_of(CameraStudyConfig, "loop_hands"))
-    ] = CameraStudyConfig.loop_hands,
-    loop_train_trials: Annotated[
-        int, typer.Option(help=doc_of(CameraStudyConfig, "loop_train_trials"))
-    ] = CameraStudyConfig.loop_train_trials,
+    scale: Annotated[ScaleChoice, typer.Option(help=SCALE_HELP)] = ScaleChoice.quick,
+    poses: Annotated[int | None, typer.Option(help=_doc("poses"))] = None,
+    seed: Annotated[int | None, typer.Option(help=_doc("seed"))] = None,
+    speed_frames: Annotated[int | None, typer.Option(help=_doc("speed_frames"))] = None,
+    closed_loop: Annotated[bool | None, typer.Option(help=_doc("closed_loop"))] = None,
+    loop_hands: Annotated[int | None, typer.Option(help=_doc("loop_hands"))] = None,
+    loop_train_trials: Annotated[int | None, typer.Option(help=_doc("loop_train_trials"))] = None,
     condition: Annotated[
         list[str] | None,
         typer.Option(help=f"condition to run (repeatable; default all): {', '.join(CONDITIONS)}"),
     ] = None,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="override any CameraStudyConfig field, KEY=VALUE (repeatable), e.g. "
+            "--set noise_std=8 --set loop_step_s=2",
+        ),
+    ] = None,
+    resume: Annotated[
+        bool, typer.Option(help="continue the run in --out, reusing its finished phases")
+    ] = False,
+    force: Annotated[bool, typer.Option(help="overwrite a run already in --out")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress lines")] = False,
 ) -> None:
     """Camera feedback: render the SMA hand at 160 x 120, find the red joints, measure the
-    joint angles against the simulator over random poses and conditions."""
-    from neuromanip.cli.common import user_errors
-    from neuromanip.studies.camera.study import run_camera_study
+    joint angles against the simulator over random poses and conditions, and run Fig. 11
+    through the camera."""
+    from neuromanip.cli.common import parse_sets, progress_printer, user_errors
+    from neuromanip.config import at_scale, with_overrides
+    from neuromanip.errors import UserError
+    from neuromanip.studies.camera.study import run
 
     with user_errors():
-        config = CameraStudyConfig(
-            poses=poses,
-            seed=seed,
-            speed_frames=speed_frames,
-            conditions=tuple(condition) if condition else CONDITIONS,
-            closed_loop=closed_loop,
-            loop_hands=loop_hands,
-            loop_train_trials=loop_train_trials,
-        )
-        results = run_camera_study(config, out)
+        if resume and force:
+            raise UserError("--resume and --force: choose one")
+        given: dict[str, Any] = {
+            "poses": poses,
+            "seed": seed,
+            "speed_frames": speed_frames,
+            "closed_loop": closed_loop,
+            "loop_hands": loop_hands,
+            "loop_train_trials": loop_train_trials,
+            "conditions": tuple(condition) if condition else None,
+        }
+        config = at_scale(CameraStudyConfig, scale.value)
+        config = with_overrides(config, **{k: v for k, v in given.items() if v is not None})
+        (config,) = parse_sets(set_ or [], config)
+        results = run(config, out, resume=resume, force=force, progress=progress_printer(quiet))
+    _summary(results, out)
+
+
+def _summary(results: dict[str, Any], out: Path) -> None:
+    """The headline numbers on stdout."""
     median = results["median_error_deg"]
     worst = results["max_error_deg"]
     typer.echo(

@@ -24,10 +24,7 @@ class ScaleChoice(StrEnum):
     paper = "paper"
 
 
-SCALE_HELP = (
-    "smoke (seconds; every code path, not a result), quick (minutes on 2 cores) or "
-    "paper (the paper's sizes); the same configuration as `reproduce --scale`"
-)
+SCALE_HELP = "smoke (seconds, not a result), quick (minutes) or paper (the paper's sizes)"
 
 
 @contextmanager

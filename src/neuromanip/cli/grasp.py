@@ -1,27 +1,30 @@
 """The ``neuromanip grasp`` command (Matsuoka 1995 grasp study).
 
-Hook it into the main app with ``register(app)`` (``neuromanip.cli`` does so); the
-command body runs inside ``neuromanip.cli.user_errors`` so a bad option prints one line
+``neuromanip.cli`` loads this module's ``app`` when the command runs; the study (torch,
+MuJoCo, matplotlib) is imported inside the command only. A bad option prints one line
 and exits with status 2.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-SCALES = ("quick", "full")
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice
+
+
+def _fmt(value: Any, spec: str) -> str:
+    """A result formatted with ``spec``, or "n/a" where it was not measured."""
+    return "n/a" if value is None else format(value, spec)
 
 
 def grasp(
     out: Annotated[
         Path, typer.Option(help="run folder to write (config, metrics, results, figures)")
     ],
-    scale: Annotated[
-        str, typer.Option(help="quick (default, a few minutes on one core) or full (10–20 min)")
-    ] = "quick",
+    scale: Annotated[ScaleChoice, typer.Option(help=SCALE_HELP)] = ScaleChoice.quick,
     seed: Annotated[int, typer.Option(help="master seed of the study")] = 0,
     mjcf: Annotated[
         Path | None,
@@ -30,8 +33,9 @@ def grasp(
         ),
     ] = None,
     resume: Annotated[
-        bool, typer.Option(help="reuse the saved stages of the run in --out")
+        bool, typer.Option(help="reuse the finished stages of the run in --out")
     ] = False,
+    force: Annotated[bool, typer.Option(help="overwrite a finished run in --out")] = False,
     set_: Annotated[
         list[str] | None,
         typer.Option(
@@ -45,22 +49,20 @@ def grasp(
 ) -> None:
     """Grasp learning (Matsuoka 1995): the hand, hardness and slip networks, and the RPN."""
     from neuromanip.cli.common import parse_sets, user_errors
-    from neuromanip.config import check_choice
+    from neuromanip.config import at_scale
     from neuromanip.nets.competitive import CompetitiveConfig
     from neuromanip.nets.rpn import RPNConfig
     from neuromanip.nets.slip_mlp import SlipNetConfig
     from neuromanip.sim.grasp.hand import GraspHandConfig
     from neuromanip.sim.grasp.tactile import TactileConfig
-    from neuromanip.studies.grasp.study import GraspStudy, GraspStudyConfig
+    from neuromanip.studies.grasp.claims import PAPER
+    from neuromanip.studies.grasp.config import GraspStudyConfig
+    from neuromanip.studies.grasp.study import run
 
     with user_errors():
-        check_choice("--scale", "scale", scale, SCALES)
-        study = (
-            GraspStudyConfig(seed=seed) if scale == "quick" else GraspStudyConfig.full(seed=seed)
-        )
         configs = parse_sets(
             set_ or [],
-            study,
+            at_scale(GraspStudyConfig, scale.value, seed=seed),
             GraspHandConfig(),
             TactileConfig(),
             RPNConfig(),
@@ -69,23 +71,26 @@ def grasp(
         )
         study, hand, tactile, rpn, slip, hardness = configs
         progress = None if quiet else (lambda message: typer.echo(f"grasp: {message}", err=True))
-        runner = GraspStudy(
+        results = run(
             study,
             out,
+            resume=resume,
+            force=force,
+            progress=progress,
             hand=hand,
             tactile=tactile,
             rpn=rpn,
             slip=slip,
             hardness=hardness,
             mjcf_path=mjcf,
-            resume=resume,
-            progress=progress,
         )
-        results = runner.run()
     typer.echo(
-        f"optimal grasp after {study.rpn_iterations}: {results['optimal_grasp_rate_after_15']:.3f} "
-        f"(paper 0.975); slip outputs {results['slip_mean_output_with_slip']:.4f} / "
-        f"{results['slip_mean_output_without_slip']:.4f} (paper 0.9863 / 0.0003); "
+        f"optimal grasp after {study.rpn_iterations}: "
+        f"{_fmt(results['optimal_grasp_rate_after_15'], '.3f')} "
+        f"(paper {PAPER['optimal_grasp_rate_after_15']}); slip outputs "
+        f"{_fmt(results['slip_mean_output_with_slip'], '.4f')} / "
+        f"{_fmt(results['slip_mean_output_without_slip'], '.4f')} (paper "
+        f"{PAPER['slip_mean_output_with_slip']} / {PAPER['slip_mean_output_without_slip']}); "
         f"{results['wall_s']:.0f} s; results: {out / 'results.json'}"
     )
 

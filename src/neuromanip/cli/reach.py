@@ -1,4 +1,8 @@
-"""``neuromanip reach train|prune|project``: the reaching studies of seed 001."""
+"""``neuromanip reach train|prune|project``: the reaching studies of seed 001.
+
+Only typer, ``neuromanip.cli.common`` and the light configuration modules are imported
+here; the studies (torch, SciPy, matplotlib) are imported when a command runs.
+"""
 
 from __future__ import annotations
 
@@ -8,12 +12,13 @@ from typing import Annotated, Any
 
 import typer
 
-from neuromanip.cli.common import parse_sets, user_errors
+from neuromanip.cli.common import ScaleChoice
 from neuromanip.cli.reach_project import register as register_project
 from neuromanip.cli.reach_prune import register as register_prune
-from neuromanip.config import doc_of
-from neuromanip.rl.dqn import DQNConfig
+from neuromanip.config import at_scale, doc_of
+from neuromanip.rl.config import DQNConfig
 from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.studies.reach.config import ReachStudyConfig
 
 app = typer.Typer(
     help="Reaching studies (Feldotto et al. 2022): train, prune, project.",
@@ -22,9 +27,16 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
 )
 
+SCALE_HELP_TRAIN = (
+    "start from the arm's settings in `reproduce --scale` (width, networks, transfer "
+    "episodes, overrides; smoke|quick|paper); the options given override them "
+    "(default: width 48, one network)"
+)
 
-def _help(cls: type, name: str) -> str:
-    return doc_of(cls, name)
+
+def _help(cls: type, name: str, default: Any = None) -> str:
+    text = doc_of(cls, name)
+    return text if default is None else f"{text} (default: {default}, or the --scale's)"
 
 
 def _progress_callback(console_progress: Any, task: Any) -> Callable[[Any], None]:
@@ -40,19 +52,42 @@ def _progress_callback(console_progress: Any, task: Any) -> Callable[[Any], None
     return update
 
 
+def train_configs(
+    scale: ScaleChoice | None, joints: int, given: dict[str, Any]
+) -> tuple[ArmConfig, DQNConfig, int]:
+    """The arm, DQN configuration and transfer episodes of ``reach train``: the scale's
+    (or the defaults) with the options ``given`` (None: not given)."""
+    base = at_scale(ReachStudyConfig, scale.value) if scale is not None else ReachStudyConfig()
+    given = dict(given)
+    fields = {
+        "width": base.width,
+        "networks": base.networks,
+        "seed": base.seed,
+        **dict(base.dqn_overrides),
+    }
+    transfer = given.pop("transfer_episodes", None)
+    fields.update({k: v for k, v in given.items() if v is not None})
+    arm = ArmConfig(n_joints=joints, **dict(base.arm_overrides))
+    dqn = DQNConfig(**fields)
+    return arm, dqn, base.transfer_episodes if transfer is None else transfer
+
+
 @app.command("train")
 def reach_train(
     out: Annotated[Path, typer.Option(help="run folder to write (config, metrics, results)")],
-    joints: Annotated[int, typer.Option(help=_help(ArmConfig, "n_joints"))] = 3,
-    width: Annotated[int, typer.Option(help=_help(DQNConfig, "width"))] = 48,
-    networks: Annotated[int, typer.Option(help=_help(DQNConfig, "networks"))] = 1,
-    seed: Annotated[int, typer.Option(help=_help(DQNConfig, "seed"))] = 0,
+    joints: Annotated[int, typer.Option(help=doc_of(ArmConfig, "n_joints"))] = 3,
+    scale: Annotated[ScaleChoice | None, typer.Option(help=SCALE_HELP_TRAIN)] = None,
+    width: Annotated[int | None, typer.Option(help=_help(DQNConfig, "width", 48))] = None,
+    networks: Annotated[int | None, typer.Option(help=_help(DQNConfig, "networks", 1))] = None,
+    seed: Annotated[int | None, typer.Option(help=_help(DQNConfig, "seed", 0))] = None,
     budget_episodes: Annotated[
-        int, typer.Option(help=_help(DQNConfig, "budget_episodes"))
-    ] = DQNConfig.budget_episodes,
+        int | None,
+        typer.Option(help=_help(DQNConfig, "budget_episodes", DQNConfig.budget_episodes)),
+    ] = None,
     resume: Annotated[
         bool, typer.Option(help="continue the run in --out from its last checkpoint")
     ] = False,
+    force: Annotated[bool, typer.Option(help="overwrite a run in --out")] = False,
     checkpoint_every_s: Annotated[
         float, typer.Option(help="wall seconds between checkpoints")
     ] = 30.0,
@@ -65,29 +100,37 @@ def reach_train(
         ),
     ] = None,
     transfer_episodes: Annotated[
-        int,
+        int | None,
         typer.Option(
-            help="episodes per network on the MuJoCo arm after training (0: skip the transfer test)"
+            help=_help(ReachStudyConfig, "transfer_episodes", ReachStudyConfig.transfer_episodes)
         ),
-    ] = 100,
+    ] = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar")] = False,
 ) -> None:
     """Train DQN networks on the planar arm until they pass the validation test."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from neuromanip.cli.common import parse_sets, user_errors
     from neuromanip.studies.reach.training import ReachTraining
 
     with user_errors():
-        arm = ArmConfig(n_joints=joints)
-        dqn = DQNConfig(width=width, networks=networks, seed=seed, budget_episodes=budget_episodes)
+        given = {
+            "width": width,
+            "networks": networks,
+            "seed": seed,
+            "budget_episodes": budget_episodes,
+            "transfer_episodes": transfer_episodes,
+        }
+        arm, dqn, transfer = train_configs(scale, joints, given)
         arm, dqn = parse_sets(set_ or [], arm, dqn)
         training = ReachTraining(
             arm,
             dqn,
             out,
             resume=resume,
+            force=force,
             checkpoint_every_s=checkpoint_every_s,
-            transfer_episodes=transfer_episodes,
+            transfer_episodes=transfer,
         )
         if quiet:
             results = training.run()
@@ -101,12 +144,12 @@ def reach_train(
             with Progress(*columns, transient=False) as bar:
                 task = bar.add_task("training", total=dqn.budget_episodes)
                 results = training.run(_progress_callback(bar, task))
-    transfer = ""
+    transfer_text = ""
     if "mujoco_success_rate_mean" in results:
-        transfer = f"; MuJoCo transfer success {results['mujoco_success_rate_mean']:.2f}"
+        transfer_text = f"; MuJoCo transfer success {results['mujoco_success_rate_mean']:.2f}"
     typer.echo(
         f"validated {sum(results['validated'])}/{results['networks']} networks "
-        f"in {results['wall_s']:.1f} s{transfer}; results: {out / 'results.json'}"
+        f"in {results['wall_s']:.1f} s{transfer_text}; results: {out / 'results.json'}"
     )
 
 

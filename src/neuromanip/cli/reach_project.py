@@ -1,8 +1,7 @@
 """The ``neuromanip reach project`` command (reaching study III: projections, reuse).
 
-``cli.py`` adds it to the ``reach`` sub-app with ``register(reach_app)``. Everything from
-``neuromanip.cli`` is imported inside the command, so this module can be imported while
-``cli.py`` itself is still being initialised.
+``cli/reach.py`` adds it to the ``reach`` sub-app with ``register(reach_app)``. Only light
+configuration modules are imported here; the study when the command runs.
 """
 
 from __future__ import annotations
@@ -12,9 +11,16 @@ from typing import Annotated
 
 import typer
 
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice
 from neuromanip.config import doc_of
 from neuromanip.errors import UserError
-from neuromanip.studies.project.study import SCALES, ProjectConfig
+from neuromanip.studies.project.config import ProjectConfig
+
+SCALE_HELP_PROJECT = (
+    f"{SCALE_HELP}; paper: M = 5 on every arm with the reuse experiment. The README's "
+    "M = 3 reuse run: --scale paper --set networks=3 --set 'arm_networks=[[2,1]]' "
+    "--set 'arm_budget_episodes=[[2,200000]]'"
+)
 
 
 def register(reach_app: typer.Typer) -> None:
@@ -33,20 +39,19 @@ def _joints(text: str) -> tuple[int, ...]:
 
 def reach_project(
     out: Annotated[Path, typer.Option(help="study folder (prune/, mappings/, reuse/, results)")],
-    joints: Annotated[str, typer.Option(help="comma-separated joint counts of the arms")] = "2,3,4",
-    networks: Annotated[
-        int | None, typer.Option(help=doc_of(ProjectConfig, "networks") + " [default: scale's]")
+    scale: Annotated[ScaleChoice, typer.Option(help=SCALE_HELP_PROJECT)] = ScaleChoice.paper,
+    joints: Annotated[
+        str | None,
+        typer.Option(help="comma-separated joint counts of the arms (default: the scale's)"),
     ] = None,
-    scale: Annotated[
-        str,
-        typer.Option(
-            help=f"preset of the other options: {', '.join(SCALES)} (paper: M = 5 on every "
-            "arm; full: what the README reports; quick: for reproduce)"
-        ),
-    ] = "paper",
-    seed: Annotated[int, typer.Option(help=doc_of(ProjectConfig, "seed"))] = 0,
+    networks: Annotated[
+        int | None, typer.Option(help=doc_of(ProjectConfig, "networks") + " (default: the scale's)")
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option(help=doc_of(ProjectConfig, "seed") + " (default: the scale's, 0)")
+    ] = None,
     reuse: Annotated[
-        bool | None, typer.Option(help=doc_of(ProjectConfig, "reuse") + " [default: scale's]")
+        bool | None, typer.Option(help=doc_of(ProjectConfig, "reuse") + " (default: the scale's)")
     ] = None,
     set_: Annotated[
         list[str] | None,
@@ -58,19 +63,21 @@ def reach_project(
     ] = None,
     quiet: Annotated[bool, typer.Option(help="no progress lines")] = False,
 ) -> None:
-    """Map neuron activations between networks of 2-4 joint arms (Eq. 5-9); reuse layers."""
-    from neuromanip.cli.common import parse_sets, user_errors
-    from neuromanip.studies.project.study import config_for_scale, run_study
+    """Map neuron activations between networks of 2-4 joint arms (Eq. 5-9); reuse layers.
+
+    A study in --out is continued: every finished part is reused."""
+    from neuromanip.cli.common import parse_sets, progress_printer, user_errors
+    from neuromanip.config import at_scale, with_overrides
+    from neuromanip.studies.project.study import run
 
     with user_errors():
-        overrides: dict[str, object] = {"joints": _joints(joints), "seed": seed}
-        if networks is not None:
-            overrides["networks"] = networks
-        if reuse is not None:
-            overrides["reuse"] = reuse
-        config = config_for_scale(scale, **overrides)
+        given: dict[str, object] = {"networks": networks, "seed": seed, "reuse": reuse}
+        if joints is not None:
+            given["joints"] = _joints(joints)
+        overrides = {k: v for k, v in given.items() if v is not None}
+        config = with_overrides(at_scale(ProjectConfig, scale.value), **overrides)
         (config,) = parse_sets(set_ or [], config)
-        results = run_study(out, config, log=None if quiet else typer.echo)
+        results = run(config, out, resume=True, progress=progress_printer(quiet))
     f = results["findings"]
     typer.echo(
         "findings (1)-(5): "

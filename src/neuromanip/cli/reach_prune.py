@@ -1,24 +1,32 @@
 """The ``neuromanip reach prune`` command (reaching study II: analysis and pruning).
 
-``cli.py`` adds it to the ``reach`` sub-app with ``register(reach_app)``. Everything from
-``neuromanip.cli`` is imported inside the command, so this module can be imported while
-``cli.py`` itself is still being initialised.
+``cli/reach.py`` adds it to the ``reach`` sub-app with ``register(reach_app)``. Only light
+configuration modules are imported here; the study when the command runs.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
-from neuromanip.config import doc_of
-from neuromanip.rl.dqn import DQNConfig
+from neuromanip.cli.common import ScaleChoice
+from neuromanip.config import at_scale, doc_of, with_overrides
+from neuromanip.rl.config import DQNConfig
 from neuromanip.sim.planar_arm import ArmConfig
-from neuromanip.studies.prune.study import PruneConfig
+from neuromanip.studies.prune.config import (
+    DEFAULT_NETWORKS,
+    N_JOINTS,
+    PruneConfig,
+    networks_at_scale,
+)
 
-#: Default training budget of the prune command (episodes per network; DQNConfig's).
-DEFAULT_BUDGET = DQNConfig.budget_episodes
+SCALE_HELP_PRUNE = (
+    "start from the configuration of `reproduce --scale` (smoke|quick|paper: its pruning "
+    "settings and the reach study's 3-joint networks); the options given override it "
+    "(default: the defaults shown)"
+)
 
 
 def register(reach_app: typer.Typer) -> None:
@@ -26,38 +34,79 @@ def register(reach_app: typer.Typer) -> None:
     reach_app.command("prune")(reach_prune)
 
 
+def _help(cls: type, name: str, default: Any) -> str:
+    return f"{doc_of(cls, name)} (default: {default}, or the --scale's)"
+
+
+def prune_configs(
+    scale: ScaleChoice | None, network: dict[str, Any], pruning: dict[str, Any]
+) -> tuple[ArmConfig, DQNConfig, PruneConfig]:
+    """The arm, DQN and pruning configuration of ``reach prune``: the scale's (or the
+    defaults) with the options given (None: not given)."""
+    if scale is None:
+        arm = ArmConfig(n_joints=N_JOINTS)
+        dqn = DQNConfig(networks=DEFAULT_NETWORKS)
+        prune = PruneConfig()
+    else:
+        networks = networks_at_scale(scale.value)
+        arm, dqn = networks.arm_config(N_JOINTS), networks.dqn_config()
+        prune = at_scale(PruneConfig, scale.value)
+    joints = network.pop("n_joints", None)
+    if joints is not None:
+        arm = with_overrides(arm, n_joints=joints)
+    dqn = with_overrides(dqn, **{k: v for k, v in network.items() if v is not None})
+    prune = with_overrides(prune, **{k: v for k, v in pruning.items() if v is not None})
+    return arm, dqn, prune
+
+
 def reach_prune(
     out: Annotated[Path, typer.Option(help="study folder to write (train/, steps/, results)")],
-    joints: Annotated[int, typer.Option(help=doc_of(ArmConfig, "n_joints"))] = 3,
-    width: Annotated[int, typer.Option(help=doc_of(DQNConfig, "width"))] = 48,
-    networks: Annotated[int, typer.Option(help=doc_of(DQNConfig, "networks"))] = 2,
-    seed: Annotated[int, typer.Option(help=doc_of(DQNConfig, "seed"))] = 0,
-    tau: Annotated[float, typer.Option(help=doc_of(PruneConfig, "tau"))] = PruneConfig.tau,
-    steps: Annotated[int, typer.Option(help=doc_of(PruneConfig, "steps"))] = PruneConfig.steps,
+    scale: Annotated[ScaleChoice | None, typer.Option(help=SCALE_HELP_PRUNE)] = None,
+    joints: Annotated[int | None, typer.Option(help=_help(ArmConfig, "n_joints", N_JOINTS))] = None,
+    width: Annotated[int | None, typer.Option(help=_help(DQNConfig, "width", 48))] = None,
+    networks: Annotated[
+        int | None, typer.Option(help=_help(DQNConfig, "networks", DEFAULT_NETWORKS))
+    ] = None,
+    seed: Annotated[int | None, typer.Option(help=_help(DQNConfig, "seed", 0))] = None,
+    tau: Annotated[
+        float | None, typer.Option(help=_help(PruneConfig, "tau", PruneConfig.tau))
+    ] = None,
+    steps: Annotated[
+        int | None, typer.Option(help=_help(PruneConfig, "steps", PruneConfig.steps))
+    ] = None,
     sweep_tau: Annotated[
-        bool, typer.Option(help="also run one reduction step per tau in 0, 0.05, ..., 0.4")
-    ] = False,
+        bool | None,
+        typer.Option(help="also run one reduction step per tau in 0, 0.05, ..., 0.4"),
+    ] = None,
     sample_episodes: Annotated[
-        int, typer.Option(help=doc_of(PruneConfig, "sample_episodes"))
-    ] = PruneConfig.sample_episodes,
+        int | None,
+        typer.Option(help=_help(PruneConfig, "sample_episodes", PruneConfig.sample_episodes)),
+    ] = None,
     analysis_episodes: Annotated[
-        int, typer.Option(help=doc_of(PruneConfig, "analysis_episodes"))
-    ] = PruneConfig.analysis_episodes,
+        int | None,
+        typer.Option(help=_help(PruneConfig, "analysis_episodes", PruneConfig.analysis_episodes)),
+    ] = None,
     budget_episodes: Annotated[
-        int, typer.Option(help=doc_of(DQNConfig, "budget_episodes"))
-    ] = DEFAULT_BUDGET,
+        int | None,
+        typer.Option(help=_help(DQNConfig, "budget_episodes", DQNConfig.budget_episodes)),
+    ] = None,
     retrain_budget_episodes: Annotated[
-        int, typer.Option(help=doc_of(PruneConfig, "retrain_budget_episodes"))
-    ] = PruneConfig.retrain_budget_episodes,
+        int | None,
+        typer.Option(
+            help=_help(PruneConfig, "retrain_budget_episodes", PruneConfig.retrain_budget_episodes)
+        ),
+    ] = None,
     max_layer_removals: Annotated[
-        int, typer.Option(help=doc_of(PruneConfig, "max_layer_removals"))
-    ] = PruneConfig.max_layer_removals,
+        int | None,
+        typer.Option(help=_help(PruneConfig, "max_layer_removals", PruneConfig.max_layer_removals)),
+    ] = None,
     include_unvalidated: Annotated[
-        bool, typer.Option(help=doc_of(PruneConfig, "include_unvalidated"))
-    ] = False,
+        bool | None, typer.Option(help=doc_of(PruneConfig, "include_unvalidated"))
+    ] = None,
     resume: Annotated[
         bool, typer.Option(help="reuse the finished parts in --out and continue the rest")
     ] = False,
+    force: Annotated[bool, typer.Option(help="start afresh over a study in --out")] = False,
     checkpoint_every_s: Annotated[
         float, typer.Option(help="wall seconds between training checkpoints")
     ] = 30.0,
@@ -72,33 +121,39 @@ def reach_prune(
     quiet: Annotated[bool, typer.Option(help="no progress lines")] = False,
 ) -> None:
     """Train networks, prune them by merging neurons (Eq. 2-4), retrain, remove layers."""
-    from neuromanip.cli.common import parse_sets, user_errors
-    from neuromanip.studies.prune.study import PruneStudy
+    from neuromanip.cli.common import parse_sets, progress_printer, user_errors
+    from neuromanip.studies.prune.study import run
 
     with user_errors():
-        prune = PruneConfig(
-            tau=tau,
-            steps=steps,
-            sample_episodes=sample_episodes,
-            analysis_episodes=analysis_episodes,
-            retrain_budget_episodes=retrain_budget_episodes,
-            sweep_tau=sweep_tau,
-            max_layer_removals=max_layer_removals,
-            include_unvalidated=include_unvalidated,
-        )
-        arm = ArmConfig(n_joints=joints)
-        dqn = DQNConfig(width=width, networks=networks, seed=seed, budget_episodes=budget_episodes)
+        network = {
+            "n_joints": joints,
+            "width": width,
+            "networks": networks,
+            "seed": seed,
+            "budget_episodes": budget_episodes,
+        }
+        pruning = {
+            "tau": tau,
+            "steps": steps,
+            "sweep_tau": sweep_tau,
+            "sample_episodes": sample_episodes,
+            "analysis_episodes": analysis_episodes,
+            "retrain_budget_episodes": retrain_budget_episodes,
+            "max_layer_removals": max_layer_removals,
+            "include_unvalidated": include_unvalidated,
+        }
+        arm, dqn, prune = prune_configs(scale, network, pruning)
         arm, dqn, prune = parse_sets(set_ or [], arm, dqn, prune)
-        study = PruneStudy(
-            arm,
-            dqn,
+        results = run(
             prune,
             out,
             resume=resume,
+            force=force,
+            progress=progress_printer(quiet),
+            arm=arm,
+            dqn=dqn,
             checkpoint_every_s=checkpoint_every_s,
-            log=None if quiet else typer.echo,
         )
-        results = study.run()
     if results["networks_pruned"]:
         typer.echo(
             f"pruned {len(results['networks_pruned'])}/{results['networks']} networks: "

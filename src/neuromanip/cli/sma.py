@@ -1,41 +1,38 @@
 """The ``neuromanip sma`` command: the SMA hand study (seed 002).
 
-Hook-up (in ``cli.py``)::
-
-    from neuromanip.cli_sma import register as register_sma
-    register_sma(app)
-
-``neuromanip.cli`` is imported inside the command only, so ``cli.py`` may import this
-module at its top without a cycle.
+Only typer and the light ``neuromanip.cli.common`` are imported here; the study (torch,
+matplotlib, the simulator) is imported when the command runs.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated
 
 import typer
 
-Scale = Literal["quick", "full"]
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice
 
 
 def sma(
     out: Annotated[
         Path, typer.Option(help="run folder to write (config, phases, results, figures)")
     ],
-    scale: Annotated[
-        str,
-        typer.Option(
-            help="'quick' (default, 3 ambients, minutes) or 'full' (5 ambients, longer runs)"
-        ),
-    ] = "quick",
-    seed: Annotated[int, typer.Option(help="seed of the networks")] = 0,
+    scale: Annotated[ScaleChoice, typer.Option(help=SCALE_HELP)] = ScaleChoice.quick,
+    seed: Annotated[
+        int | None, typer.Option(help="seed of the networks (default: the scale's, 0)")
+    ] = None,
     resume: Annotated[
         bool, typer.Option(help="continue the run in --out, reusing its finished phases")
     ] = False,
+    force: Annotated[bool, typer.Option(help="overwrite a finished run in --out")] = False,
     baselines: Annotated[
-        bool, typer.Option(help="also run the PID and plain-MLP baselines")
-    ] = True,
+        bool | None,
+        typer.Option(
+            "--baselines/--no-baselines",
+            help="also run the PID and plain-MLP baselines (default: the scale's)",
+        ),
+    ] = None,
     set_: Annotated[
         list[str] | None,
         typer.Option(
@@ -48,20 +45,30 @@ def sma(
 ) -> None:
     """SMA hand: two-duty PWM control with a generalised network, Fig. 11 at several
     ambients, the 15 -> 35 C drift, PID/MLP baselines and SVD reduction."""
-    from neuromanip.cli.common import parse_sets, user_errors
-    from neuromanip.config import check_choice, with_overrides
+    from neuromanip.cli.common import parse_sets, progress_printer, user_errors
+    from neuromanip.config import at_scale, with_overrides
     from neuromanip.control.baselines import PIDConfig
-    from neuromanip.control.pwm import PWMConfig
-    from neuromanip.studies.sma.study import SMAStudyConfig, run_study
+    from neuromanip.control.pwm.config import PWMConfig
+    from neuromanip.studies.sma.config import SMAStudyConfig
+    from neuromanip.studies.sma.study import run
 
     with user_errors():
-        check_choice("sma", "--scale", scale, ("quick", "full"))
-        study = SMAStudyConfig.full() if scale == "full" else SMAStudyConfig()
-        study = with_overrides(study, seed=seed, baselines=baselines)
-        pwm, pid = PWMConfig(seed=seed), PIDConfig()
+        study = at_scale(SMAStudyConfig, scale.value)
+        if seed is not None:
+            study = with_overrides(study, seed=seed)
+        if baselines is not None:
+            study = with_overrides(study, baselines=baselines)
+        pwm, pid = PWMConfig(seed=study.seed), PIDConfig()
         study, pwm, pid = parse_sets(set_ or [], study, pwm, pid)
-        log = None if quiet else (lambda msg: typer.echo(msg, err=True))
-        results = run_study(study, out_dir=out, pwm=pwm, pid=pid, resume=resume, log=log)
+        results = run(
+            study,
+            out,
+            resume=resume,
+            progress=progress_printer(quiet),
+            force=force,
+            pwm=pwm,
+            pid=pid,
+        )
     within = "yes" if results["within_1deg_every_trial"] else "no"
     typer.echo(
         f"Fig. 11 max |error| {results['max_abs_error_deg']:.2f} deg (paper "

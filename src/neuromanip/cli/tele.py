@@ -1,32 +1,40 @@
-"""The ``neuromanip tele`` commands (seed 002, section 8: local simulation or TCP/IP).
+"""The ``neuromanip tele`` commands (seed 002, section 8: local simulation or TCP/IP)::
 
-``cli.py`` adds them with ``register(app)``::
-
+    neuromanip tele --local --scale quick --out DIR     the reproduce sessions (demo glove)
     neuromanip tele --local --scenario FILE --out DIR   replay a glove CSV headless, results.json
     neuromanip tele --local                             server + browser viewer in one process
     neuromanip tele serve --host 127.0.0.1 --port P     the slave server (--token off loopback)
     neuromanip tele view --connect HOST:P               the browser viewer of a remote server
     neuromanip tele demo-scenario FILE                  write the scripted operator session
 
-Everything from ``neuromanip.cli`` is imported inside the commands, so this module can be
-imported while ``cli.py`` itself is still being initialised.
+Only light modules are imported here (the configurations and their help texts); the
+server, the simulator, torch and the viewer are imported inside the commands.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import dataclasses
 import time
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
+from click.core import ParameterSource
 
-from neuromanip.config import doc_of
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice, progress_printer, user_errors
+from neuromanip.config import at_scale, doc_of
 from neuromanip.errors import UserError
-from neuromanip.tele.controller import PWMAdapterConfig
-from neuromanip.tele.server import ServerConfig, is_loopback
-from neuromanip.tele.slave import SlaveConfig
+from neuromanip.studies.tele.config import TeleStudyConfig
+from neuromanip.tele.config import (
+    PWMAdapterConfig,
+    ServerConfig,
+    SlaveConfig,
+    check_controller_kind,
+    check_feedback_kind,
+    is_loopback,
+)
 
 TOKEN_ENV = "NEUROMANIP_TELE_TOKEN"
 
@@ -58,12 +66,6 @@ def _one_torch_thread() -> None:
     torch.set_num_threads(1)
 
 
-def _user_errors() -> contextlib.AbstractContextManager[None]:
-    from neuromanip.cli.common import user_errors
-
-    return user_errors()
-
-
 def _check_viewer_host(host: str, public: bool) -> None:
     if not is_loopback(host) and not public:
         raise UserError(
@@ -91,6 +93,52 @@ def _wait(duration_s: float) -> None:
                 time.sleep(3600)
 
 
+def _study_config(
+    ctx: typer.Context,
+    scale: ScaleChoice | None,
+    scenario: Path | None,
+    publish_hz: float,
+    controller: str,
+    controller_state: Path | None,
+    feedback: str,
+    min_move_interval_s: float,
+) -> TeleStudyConfig:
+    """The study of ``--scale`` (the reproduce sessions) or, without it, of one session
+    ``<controller>_<feedback>``; ``--controller``/``--feedback`` given with ``--scale``
+    replace its sessions by that one; ``--scenario`` replaces the demo session."""
+    check_controller_kind(controller)
+    check_feedback_kind(feedback)
+    base = at_scale(TeleStudyConfig, scale.value) if scale is not None else TeleStudyConfig()
+    chosen = any(
+        ctx.get_parameter_source(name) not in (None, ParameterSource.DEFAULT)
+        for name in ("controller", "feedback")
+    )
+    keep = scale is not None and not chosen
+    return dataclasses.replace(
+        base,
+        sessions=base.sessions if keep else (f"{controller}_{feedback}",),
+        scenario=str(scenario) if scenario is not None else None,
+        publish_hz=publish_hz,
+        controller_state=_state_path(controller_state),
+        min_move_interval_s=min_move_interval_s,
+    )
+
+
+def _session_line(name: str, results: dict[str, Any]) -> str:
+    """One line of a session's headline numbers (``–`` where one was not measured)."""
+
+    def num(key: str, fmt: str) -> str:
+        value = results.get(f"{name}.{key}")
+        return "–" if value is None else format(value, fmt)
+
+    return (
+        f"{name}: {results.get(f'{name}.controller')}, feedback "
+        f"{results.get(f'{name}.feedback')}: tracking RMSE {num('tracking_rmse_deg', '.2f')} "
+        f"deg, latency p50 {num('latency_ms_p50', '.2f')} ms p99 "
+        f"{num('latency_ms_p99', '.2f')} ms, {num('update_hz', '.1f')} states/s"
+    )
+
+
 def tele_main(
     ctx: typer.Context,
     local: Annotated[
@@ -100,7 +148,18 @@ def tele_main(
         Path | None,
         typer.Option(help="glove CSV to replay headless (see docs/telemanipulation.md)"),
     ] = None,
-    out: Annotated[Path | None, typer.Option(help="run folder for --scenario")] = None,
+    scale: Annotated[
+        ScaleChoice | None,
+        typer.Option(
+            help="replay the demo sessions of a scale (with --local, --out): " + SCALE_HELP
+        ),
+    ] = None,
+    out: Annotated[Path | None, typer.Option(help="run folder for --scenario or --scale")] = None,
+    resume: Annotated[
+        bool, typer.Option(help="continue (or reuse) the run in --out of the same options")
+    ] = False,
+    force: Annotated[bool, typer.Option(help="overwrite a finished run in --out")] = False,
+    quiet: Annotated[bool, typer.Option(help="no progress lines on stderr")] = False,
     publish_hz: Annotated[
         float, typer.Option(help=doc_of(ServerConfig, "publish_hz"))
     ] = ServerConfig.publish_hz,
@@ -125,39 +184,36 @@ def tele_main(
     feedback: FeedbackOption = SlaveConfig.feedback,
     min_move_interval_s: MoveIntervalOption = PWMAdapterConfig.min_interval_s,
 ) -> None:
-    """Telemanipulation: `--local [--scenario FILE --out DIR]`, or a subcommand."""
+    """Telemanipulation: `--local [--scale S | --scenario FILE] --out DIR` replays scripted
+    sessions headless; `--local` alone opens the browser viewer; or a subcommand."""
     if ctx.invoked_subcommand is not None:
         return
-    _one_torch_thread()
     if not local:
         typer.echo(ctx.get_help())
-        raise typer.Exit(0 if scenario is None and out is None else 2)
-    with _user_errors():
-        if scenario is not None:
+        raise typer.Exit(0 if scenario is None and out is None and scale is None else 2)
+    _one_torch_thread()
+    with user_errors():
+        if scenario is not None or scale is not None:
             if out is None:
-                raise UserError("--scenario needs --out DIR for the run folder")
-            from neuromanip.studies.tele.study import TeleStudyConfig, run_tele_study
+                given = "--scenario" if scenario is not None else "--scale"
+                raise UserError(f"{given} needs --out DIR for the run folder")
+            study = _study_config(
+                ctx, scale, scenario, publish_hz, controller, controller_state, feedback,
+                min_move_interval_s,
+            )  # fmt: skip
+            from neuromanip.studies.tele.study import run
 
-            study = TeleStudyConfig(
-                publish_hz=publish_hz,
-                controller=controller,
-                controller_state=_state_path(controller_state),
-                feedback=feedback,
-                min_move_interval_s=min_move_interval_s,
-            )
-            results = run_tele_study(scenario, out, study)
-            typer.echo(
-                f"{results['controller']}, feedback {results['feedback']}: tracking RMSE "
-                f"{results['tracking_rmse_deg']:.2f} deg, latency p50 "
-                f"{results['latency_ms_p50']:.2f} ms p99 {results['latency_ms_p99']:.2f} ms, "
-                f"{results['update_hz']:.1f} states/s; results: {out / 'results.json'}"
-            )
+            results = run(study, out, resume=resume, force=force, progress=progress_printer(quiet))
+            for name in study.sessions:
+                typer.echo(_session_line(name, results))
+            typer.echo(f"results: {out / 'results.json'}")
             return
         if out is not None:
-            raise UserError("--out is only used with --scenario")
+            raise UserError("--out is only used with --scenario or --scale")
         _check_viewer_host(viewer_host, viewer_public)
         from neuromanip.tele.server import ServerThread
-        from neuromanip.tele.viewer import HandViewer, ViewerSession
+        from neuromanip.tele.viewer.scene import HandViewer
+        from neuromanip.tele.viewer.session import ViewerSession
 
         slave_config = SlaveConfig(
             camera_hz=camera_hz,
@@ -213,7 +269,7 @@ def tele_serve(
     from neuromanip.tele.server import TeleServer
 
     _one_torch_thread()
-    with _user_errors():
+    with user_errors():
         config = ServerConfig(
             host=host, port=port, token=token, publish_hz=publish_hz, max_clients=max_clients,
             max_message_bytes=max_message_bytes,
@@ -279,9 +335,10 @@ def tele_view(
 ) -> None:
     """Open the browser viewer of a running slave server (`tele serve`)."""
     from neuromanip.tele.client import parse_address
-    from neuromanip.tele.viewer import HandViewer, ViewerSession
+    from neuromanip.tele.viewer.scene import HandViewer
+    from neuromanip.tele.viewer.session import ViewerSession
 
-    with _user_errors():
+    with user_errors():
         host, port = parse_address(connect)
         _check_viewer_host(viewer_host, viewer_public)
         if glove is not None and not glove.startswith("tcp:"):
@@ -309,7 +366,7 @@ def tele_demo_scenario(
     """Write the scripted operator session (fingers closing and opening) as a glove CSV."""
     from neuromanip.tele.glove import demo_recording, write_glove_csv
 
-    with _user_errors():
+    with user_errors():
         if not (0 < duration_s <= 3600 and 1 <= rate_hz <= 1000):
             raise UserError("--duration-s must be in (0, 3600] and --rate-hz in [1, 1000]")
         write_glove_csv(file, demo_recording(duration_s, rate_hz))

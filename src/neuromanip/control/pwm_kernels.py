@@ -1,12 +1,13 @@
-"""The per-tick arithmetic of the two-duty PWM controller (``pwm.PWMController.step``) as
-numba-compiled loops over the (batch, n_actuators) wires.
+"""The per-tick arithmetic of the two-duty PWM controller
+(``pwm.controller.PWMController.step``) as numba-compiled loops over the (batch,
+n_actuators) wires.
 
 ``PWMController.step`` runs at 50 Hz for every hand; its element-wise part — which wires
 settled, crept, drooped or started to move, the duty, the pulse bookkeeping and the thermal
 observer — costs ~60 numpy calls on arrays of 8 numbers, more than the 1 kHz thermal model
 of the hand. Here it is two compiled passes; the events they flag (learning, new hold
-duties, re-planning) stay in ``pwm.py`` with the networks. Same formulas, same order, IEEE
-arithmetic (no fast-math): the results equal the numpy expressions they replace
+duties, re-planning) stay in ``pwm/controller.py`` with the networks. Same formulas, same
+order, IEEE arithmetic (no fast-math): the results equal the numpy expressions they replace
 (tests/test_pwm_controller.py).
 """
 
@@ -36,7 +37,7 @@ def observer_scalar(
     latent_duty: float,
     span_rad: float,
 ) -> float:
-    """One control period of the thermal observer of one wire (``pwm`` module notes):
+    """One control period of the thermal observer of one wire (``pwm.observer`` notes):
     z ← max(z + α (D/(1 − r ξ̂_prev) − z) + κ (ξ̂_now − ξ̂_prev), 0), ξ̂ = 1 − clip(θ/span)."""
     xi_prev = 1.0 - min(max(prev_angle / span_rad, 0.0), 1.0)
     xi_now = 1.0 - min(max(angle / span_rad, 0.0), 1.0)

@@ -1,39 +1,25 @@
-"""Gymnasium environments over ``neuromanip.sim``; importing this module registers them."""
+"""Gymnasium environments over ``neuromanip.sim``; importing this package registers them.
 
-import gymnasium as gym
+| id | class | action space |
+|---|---|---|
+| ``neuromanip/ReachPlanar-v0`` | ``ReachPlanarEnv`` | ``MultiDiscrete([3] * n)`` joint moves |
+| ``neuromanip/ReachPlanarMuJoCo-v0`` | ``ReachPlanarMuJoCoEnv`` | the same, on MuJoCo |
+| ``neuromanip/Grasp-v0`` | ``GraspEnv`` | ``Discrete(8)`` grasp actions |
+"""
 
-from neuromanip.envs.reach import FlattenReachActions as FlattenReachActions
-from neuromanip.envs.reach import ReachPlanarEnv as ReachPlanarEnv
+import lazy_loader as lazy
 
-ENV_IDS: tuple[str, ...] = (
-    "neuromanip/ReachPlanar-v0",
-    "neuromanip/ReachPlanarMuJoCo-v0",
-    "neuromanip/Grasp-v0",
-)
-
-
-def register_envs() -> None:
-    """Register every neuromanip environment id with Gymnasium (idempotent)."""
-    if "neuromanip/ReachPlanar-v0" not in gym.registry:
-        gym.register(
-            id="neuromanip/ReachPlanar-v0",
-            entry_point="neuromanip.envs.reach:ReachPlanarEnv",
-            max_episode_steps=None,
-        )
-    if "neuromanip/ReachPlanarMuJoCo-v0" not in gym.registry:
-        # Entry point by name: MuJoCo is imported only when this id is made.
-        gym.register(
-            id="neuromanip/ReachPlanarMuJoCo-v0",
-            entry_point="neuromanip.envs.reach_mujoco:ReachPlanarMuJoCoEnv",
-            max_episode_steps=None,
-        )
-    if "neuromanip/Grasp-v0" not in gym.registry:
-        # Entry point by name: MuJoCo is imported only when this id is made.
-        gym.register(
-            id="neuromanip/Grasp-v0",
-            entry_point="neuromanip.envs.grasp:GraspEnv",
-            max_episode_steps=None,
-        )
-
+from neuromanip.envs.registry import ENV_IDS as ENV_IDS
+from neuromanip.envs.registry import register_envs as register_envs
 
 register_envs()
+
+__getattr__, __dir__, _lazy_all = lazy.attach(
+    __name__,
+    submod_attrs={
+        "reach": ["ReachPlanarEnv", "FlattenReachActions", "arm_config_of"],
+        "reach_mujoco": ["ReachPlanarMuJoCoEnv", "evaluate_on_mujoco"],
+        "grasp": ["GraspEnv"],
+    },
+)
+__all__ = ["ENV_IDS", "register_envs", *_lazy_all]

@@ -20,31 +20,12 @@ epochs" of retraining (each epoch presents every input once, in a seeded random 
 
 from __future__ import annotations
 
-import dataclasses
-
 import torch
 from torch import nn
 
-from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
-
-N_HARDNESS_NEURONS = 6
-"""Seed: "a 2 layer, 6 neuron competitive network"."""
-
-
-@dataclasses.dataclass(frozen=True)
-class CompetitiveConfig:
-    """Training constants of the hardness network."""
-
-    n_neurons: int = knob(N_HARDNESS_NEURONS, "competitive neurons (seed: 6)")
-    learning_rate: float = knob(0.05, "winner's step alpha towards each input")
-    epochs: int = knob(500, "passes over the inputs (seed: 500 epochs to retrain)")
-
-    def __post_init__(self) -> None:
-        owner = "CompetitiveConfig"
-        check_range(owner, "n_neurons", self.n_neurons, 1, 1000)
-        check_range(owner, "learning_rate", self.learning_rate, 1e-6, 1.0)
-        check_range(owner, "epochs", self.epochs, 0, 10**6)
+from neuromanip.nets.config import N_HARDNESS_NEURONS as N_HARDNESS_NEURONS
+from neuromanip.nets.config import CompetitiveConfig as CompetitiveConfig
 
 
 class CompetitiveLayer(nn.Module):

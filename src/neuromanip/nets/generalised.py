@@ -34,15 +34,13 @@ x (at a knot, the segment to its right; at the upper end, the last one), 0 when 
 
 from __future__ import annotations
 
-import dataclasses
-import math
 from collections.abc import Sequence
 
 import torch
 from torch import Tensor, nn
 
-from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
+from neuromanip.nets.config import GeneralisedNetConfig as GeneralisedNetConfig
 
 
 def uniform_knots(
@@ -197,28 +195,6 @@ class GeneralisedLayer(nn.Module):
 
     def extra_repr(self) -> str:
         return f"in_features={self.in_features}, out_features={self.out_features}, K={self.n_knots}"
-
-
-@dataclasses.dataclass(frozen=True)
-class GeneralisedNetConfig:
-    """Shape and training rate of a generalised network (Fig. 7)."""
-
-    hidden: tuple[int, ...] = knob((8,), "widths of the hidden generalised layers (Fig. 7: one)")
-    knots: int = knob(7, "antecedent triangles per input of every layer (K >= 2)")
-    hidden_low: float = knob(-1.0, "lower end of the hidden layers' antecedent range")
-    hidden_high: float = knob(1.0, "upper end of the hidden layers' antecedent range")
-    learning_rate: float = knob(0.01, "p of Eq. 10 (per sample, on the summed squared error)")
-    seed: int = knob(0, "seed of the initial consequents")
-
-    def __post_init__(self) -> None:
-        owner = "GeneralisedNetConfig"
-        if not all(isinstance(w, int) and w >= 1 for w in self.hidden):
-            raise UserError(f"{owner}: hidden={self.hidden!r} must be positive integers")
-        if not (isinstance(self.knots, int) and self.knots >= 2):
-            raise UserError(f"{owner}: knots={self.knots!r} must be an integer of at least 2")
-        if not self.hidden_low < self.hidden_high:
-            raise UserError(f"{owner}: hidden_low must be below hidden_high")
-        check_range(owner, "learning_rate", self.learning_rate, 0.0, math.inf)
 
 
 class GeneralisedNetwork(nn.Module):

@@ -47,51 +47,18 @@ just a new prototype, and the network's existing weights give it a head start.
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import Literal, Protocol
+from typing import Protocol
 
 import numpy as np
 import torch
 from scipy import special
 
-from neuromanip.config import check_choice, check_range, knob
+from neuromanip.nets.config import RPNConfig as RPNConfig
+from neuromanip.nets.config import Selector as Selector
 from neuromanip.nets.slip_mlp import SlipMLP
 
 N_GRASP_ACTIONS = 8
-Selector = Literal["proportional", "boltzmann"]
-
-
-@dataclasses.dataclass(frozen=True)
-class RPNConfig:
-    """Learning constants of the grasping action network."""
-
-    learning_rate: float = knob(5.0, "eta: back-propagation rate of the RPN")
-    damping: float = knob(5.0, "beta: the damping constant of RC = M(A) + beta r")
-    epochs_per_iteration: int = knob(
-        10, "back-propagation epochs on one iteration's RC (seed: 'can be quite small')"
-    )
-    clip_target: bool = knob(
-        False, "beyond the seed: clip RC to the sigmoid's range [0, 1] (makes beta > 1 inert)"
-    )
-    selector: str = knob(
-        "proportional", "stochastic action selector: proportional (M / sum M) or boltzmann"
-    )
-    temperature: float = knob(0.05, "Boltzmann selector temperature T (merit units)")
-    hidden: tuple[int, ...] = knob((8, 8), "hidden widths of the multiple-hidden-layer RPN")
-    init_range: float = knob(
-        2.0, "initial hidden weights of the multi-layer RPN, uniform +-: distinct action codes"
-    )
-
-    def __post_init__(self) -> None:
-        owner = "RPNConfig"
-        check_range(owner, "learning_rate", self.learning_rate, 0.0, 1000.0)
-        check_range(owner, "damping", self.damping, 0.0, 1000.0)
-        check_range(owner, "epochs_per_iteration", self.epochs_per_iteration, 1, 10**5)
-        check_choice(owner, "selector", self.selector, ("proportional", "boltzmann"))
-        check_range(owner, "temperature", self.temperature, 1e-4, 100.0)
-        if not self.hidden or any(int(h) < 1 for h in self.hidden):
-            raise ValueError(f"{owner}: hidden={self.hidden!r} needs positive widths")
 
 
 def reward_from_slip(slip_probability: float) -> float:

@@ -33,34 +33,13 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from neuromanip.config import check_range, knob
+from neuromanip.nets.config import TARGET_SSE as TARGET_SSE
+from neuromanip.nets.config import SlipNetConfig as SlipNetConfig
 
 SLIP_INPUTS = 6
 """Three fingers × two time steps."""
-TARGET_SSE = 0.006
-"""Seed: "The desired sum-squared network error was set to 0.006"."""
 PAPER_LEARNING_RATES: tuple[float, ...] = (0.1, 1.01, 3.0)
 """Figure 4's learning rates."""
-
-
-@dataclasses.dataclass(frozen=True)
-class SlipNetConfig:
-    """Shape and back-propagation constants of the slip network."""
-
-    hidden: tuple[int, ...] = knob((6, 6), "hidden layer widths (seed: two layers of 6)")
-    learning_rate: float = knob(1.01, "back-propagation rate eta (seed: 1.01 is optimal)")
-    target_sse: float = knob(TARGET_SSE, "stop when the sum-squared error is this low")
-    max_epochs: int = knob(20000, "give up after this many epochs")
-    init_range: float = knob(0.5, "initial weights uniform in +-init_range")
-
-    def __post_init__(self) -> None:
-        owner = "SlipNetConfig"
-        if not self.hidden or any(int(h) < 1 for h in self.hidden):
-            raise ValueError(f"{owner}: hidden={self.hidden!r} needs positive widths")
-        check_range(owner, "learning_rate", self.learning_rate, 1e-6, 100.0)
-        check_range(owner, "target_sse", self.target_sse, 0.0, 1e6)
-        check_range(owner, "max_epochs", self.max_epochs, 1, 10**7)
-        check_range(owner, "init_range", self.init_range, 0.0, 10.0)
 
 
 class SlipMLP(nn.Module):

@@ -1,6 +1,15 @@
-"""Reinforcement learning: DQN with factored heads, validation test, policy loading."""
+"""Reinforcement learning: DQN with factored heads, validation test, saving and loading
+policies; ``DQNConfig`` lives in ``rl.config`` (light)."""
 
-from neuromanip.rl.dqn import DQNConfig as DQNConfig
-from neuromanip.rl.dqn import EnsembleDQN as EnsembleDQN
-from neuromanip.rl.policy import load_policy as load_policy
-from neuromanip.rl.validation import required_successes as required_successes
+import lazy_loader as lazy
+
+__getattr__, __dir__, __all__ = lazy.attach(
+    __name__,
+    submod_attrs={
+        "config": ["DQNConfig"],
+        "dqn": ["EnsembleDQN"],
+        "policy": ["load_network", "load_policy", "save_policy"],
+        "replay": ["EnsembleReplay"],
+        "validation": ["passes", "required_successes"],
+    },
+)

@@ -25,16 +25,15 @@ runs would.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any
 
 import numpy as np
 import torch
 
-from neuromanip.config import check_range, knob
-from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
+from neuromanip.rl.config import ALLOWED_WIDTHS as ALLOWED_WIDTHS
+from neuromanip.rl.config import DQNConfig as DQNConfig
 from neuromanip.rl.replay import EnsembleReplay
 from neuromanip.rl.validation import (
     VALIDATION_EPISODES,
@@ -43,75 +42,6 @@ from neuromanip.rl.validation import (
     run_greedy_episodes,
 )
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
-
-ALLOWED_WIDTHS = (16, 32, 48, 64, 128, 256, 512)
-
-
-@dataclasses.dataclass(frozen=True)
-class DQNConfig:
-    """DQN and ensemble-training parameters."""
-
-    width: int = knob(48, "neurons in each of the six hidden layers (paper: 48-512)")
-    hidden_layers: int = knob(6, "fully connected ReLU hidden layers (paper: 6)")
-    hidden_widths: tuple[int, ...] = knob(
-        (), "explicit per-layer widths (e.g. of a pruned network); overrides width and layers"
-    )
-    networks: int = knob(1, "independent networks M trained together (paper: 20)")
-    seed: int = knob(0, "base seed; network m uses seed + m for everything it draws")
-    envs_per_network: int = knob(32, "arms each network steps in parallel")
-    gamma: float = knob(0.95, "discount per 50 ms control step")
-    n_step: int = knob(3, "steps summed in each TD return")
-    learning_rate: float = knob(1e-3, "Adam step size")
-    batch_size: int = knob(256, "replay transitions per gradient step and network")
-    buffer_size: int = knob(100_000, "replay capacity per network (transitions)")
-    target_tau: float = knob(0.005, "Polyak factor of the target network per update")
-    temperature_start: float = knob(1.0, "initial softmax temperature (scaled Q units)")
-    temperature_end: float = knob(0.02, "final softmax temperature")
-    temperature_decay_steps: int = knob(
-        6000, "control steps per arm over which the temperature decays to its end value"
-    )
-    reward_shift: float = knob(1.0, "learning reward is (r - shift) * scale")
-    reward_scale: float = knob(10.0, "learning reward is (r - shift) * scale")
-    validate_every: int = knob(2, "rounds (each: one episode per arm) between validations")
-    budget_episodes: int = knob(
-        200_000, "training episodes per network before giving up on validation"
-    )
-    torch_threads: int = knob(
-        1,
-        "torch intra-op threads while training; these small matrices run fastest on one "
-        "(measured: 24 us vs 1 ms per layer with two threads on a loaded 2-core machine)",
-    )
-
-    def __post_init__(self) -> None:
-        if self.width not in ALLOWED_WIDTHS:
-            allowed = ", ".join(str(w) for w in ALLOWED_WIDTHS)
-            raise UserError(f"--width: {self.width!r} is not allowed; choose one of {allowed}")
-        if not (1 <= self.networks <= 256):
-            raise UserError(f"--networks: {self.networks!r} is not allowed; use 1 to 256")
-        if not (1 <= self.budget_episodes <= 100_000_000):
-            raise UserError(
-                f"--budget-episodes: {self.budget_episodes!r} is not allowed; use 1 to 100000000"
-            )
-        owner = "DQNConfig"
-        check_range(owner, "hidden_layers", self.hidden_layers, 1, 32)
-        if any(not (1 <= int(w) <= 4096) for w in self.hidden_widths):
-            raise UserError(f"hidden_widths: {self.hidden_widths!r}; each must be 1 to 4096")
-        check_range(owner, "envs_per_network", self.envs_per_network, 1, 4096)
-        check_range(owner, "gamma", self.gamma, 0.0, 0.9999)
-        check_range(owner, "n_step", self.n_step, 1, 60)
-        check_range(owner, "target_tau", self.target_tau, 0.0, 1.0)
-        check_range(owner, "temperature_end", self.temperature_end, 1e-6, self.temperature_start)
-
-    @property
-    def widths(self) -> tuple[int, ...]:
-        """Hidden widths of the network."""
-        if self.hidden_widths:
-            return tuple(int(w) for w in self.hidden_widths)
-        return (self.width,) * self.hidden_layers
-
-    def member_seed(self, m: int) -> int:
-        """Seed of network ``m``."""
-        return self.seed + m
 
 
 def _streams(seed: int) -> dict[str, Any]:

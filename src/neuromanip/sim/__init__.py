@@ -1,6 +1,22 @@
-"""Physical worlds, with no learning inside."""
+"""Physical worlds, with no learning inside: the planar reaching arm (fast and in MuJoCo),
+the grasp hand (``sim.grasp``) and the SMA hand (``sim.sma``). Exports load on first use."""
 
-from neuromanip.sim.planar_arm import ArmConfig as ArmConfig
-from neuromanip.sim.planar_arm import PlanarArmBatch as PlanarArmBatch
-from neuromanip.sim.planar_arm import forward_kinematics as forward_kinematics
-from neuromanip.sim.planar_arm import reach_reward as reach_reward
+import lazy_loader as lazy
+
+__getattr__, __dir__, __all__ = lazy.attach(
+    __name__,
+    submodules=["grasp", "sma"],
+    submod_attrs={
+        "planar_arm": [
+            "ArmConfig",
+            "PlanarArmBatch",
+            "fingertip",
+            "forward_kinematics",
+            "observation",
+            "reach_reward",
+            "sample_goals",
+        ],
+        "mujoco_arm_config": ["MuJoCoArmConfig"],
+        "mujoco_arm": ["MuJoCoArm", "arm_mjcf"],
+    },
+)

@@ -1,8 +1,9 @@
 """``njit``: numba's no-python JIT compiler where numba is installed, else a no-op.
 
-The SMA wire and hand kernels (``sma_wire``, ``sma_hand``) are written as scalar loops over
-floats so that one code path serves every use; numba compiles them (cached on disk beside
-the module, ``cache=True``) to run the 1 kHz thermal model ≥ 200x faster than real time.
+The SMA wire and hand kernels (``sim.sma.wire_kernels``, ``sim.sma.hand_kernels``) are
+written as scalar loops over floats so that one code path serves every use; numba compiles
+them (cached on disk beside the module, ``cache=True``) to run the 1 kHz thermal model
+≥ 200x faster than real time.
 Without numba the very same functions run as plain Python (same results, ~1000x slower).
 """
 

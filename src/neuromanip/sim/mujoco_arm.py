@@ -12,41 +12,8 @@ Geometry and frames
     the fingertip site lies at world (x, z) = (Σ L_i sin φ_i, Σ L_i cos φ_i) with
     φ_i = θ_1 + … + θ_i. The planar simulator's (x, y) is MuJoCo's (x, z).
 
-Links (``MuJoCoArmConfig``)
-    Each link is an aluminium tube (6061-T6, ρ = 2700 kg/m³, the handbook value, e.g.
-    ASM Aerospace Specification Metals / MatWeb) of 40 mm outer diameter and 2 mm wall,
-    a common extruded size: 0.645 kg per metre, so a 1 m arm of three links weighs
-    3 × 0.215 kg. The inertia is that of the thin-walled tube (not of the solid capsule
-    drawn): axial m (r_o² + r_i²) / 2, transverse m (3 (r_o² + r_i²) + L²) / 12, at the
-    link's centre. Links never collide (contype = conaffinity = 0). Each joint adds the
-    motor's reflected rotor inertia (MuJoCo ``armature``, the planar simulator's
-    ``joint_inertia_kgm2``, 0.05 kg m²) and a small gearbox viscous friction.
-
-Servos
-    Each joint has a MuJoCo ``position`` actuator, torque τ = kp (u − θ) − kv θ̇, clipped
-    to ± ``torque_limit_nm``. The gains are placed per joint from the largest inertia
-    that joint drives, I_j (armature plus the outboard links of the stretched arm, about
-    joint j), for a closed-loop bandwidth ω_n and damping ratio ζ (30 rad/s and 1, the
-    planar simulator's defaults): kp = I_j ω_n², kv = 2 ζ I_j ω_n − joint damping.
-    An integral term is added in Python, once per physics step: the actuator's control
-    is u = s + (ki / kp) ∫ (s − θ) dt with s the set-point, so the torque is the PID law
-    kp e + ki ∫ e dt − kv θ̇. ki = kp ω_i with ω_i = 1 rad/s: the closed loop
-    I s³ + kv s² + kp s + ki has three real poles (≈ −35, −24, −1.1 /s), so the gravity
-    sag decays as ≈ e^{−1.1 t}; the loop's zero at −ω_i gives ≈ 7 % overshoot on a
-    set-point step (the planar simulator's slower integral, 3 %). A faster integral
-    removes the sag sooner but winds up while the set-point ramps: after a 0.5 rad ramp
-    at 1 rad/s the shoulder passes the stopped set-point by up to ≈ 0.05 rad (one action
-    step) with ω_i = 3 rad/s, ≈ 0.03 rad with 1 rad/s. Without the integral (ω_i = 0)
-    the horizontal 1 m arm sags by τ_gravity / kp = 3.16 N m / 238.5 N m/rad = 0.013 rad
-    at the shoulder (documented bound: 0.015 rad per joint); with it, a level arm
-    started from an empty integral is back within 1 mrad after 3 s.
-    Anti-windup: the integral torque is clamped to ± ``torque_limit_nm``. At reset and in
-    ``set_state`` the integral is pre-loaded with the gravity torque of the start pose,
-    as if the servo had been holding that pose before the episode began; the arm
-    therefore starts in equilibrium instead of sagging.
-
-    The torque limit, 40 N m, is a large smart servo's stall torque; the 1 m arm needs
-    3.2 N m to hold itself level and ≈ 16 N m (kp × lag) to follow a 1 rad/s ramp.
+Links and servos (``MuJoCoArmConfig``, the mass properties and the gains) are described
+in ``neuromanip.sim.mujoco_arm_config``, whose names stay importable from here.
 
 Time
     ``timestep_s`` = 2 ms physics steps (implicit-fast integrator), 25 of them per
@@ -56,13 +23,19 @@ Time
 
 from __future__ import annotations
 
-import dataclasses
-import math
-import os
-import sys
+import numpy as np
+from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
+from neuromanip.sim.gl import check_gl_backend as _check_gl_backend
+from neuromanip.sim.mujoco_arm_config import (
+    LinkInertia,
+    MuJoCoArmConfig,
+    ServoGains,
+    driven_inertia_kgm2,
+    link_inertia,
+    servo_gains,
+)
 from neuromanip.sim.planar_arm import (
     ArmConfig,
     FloatArray,
@@ -71,147 +44,18 @@ from neuromanip.sim.planar_arm import (
     reach_reward,
 )
 
-# MuJoCo picks its OpenGL backend when it is first imported. On a Linux machine without
-# a display, the default (GLFW) cannot create a context, while EGL renders headless; so
-# choose EGL there unless the user chose a backend. (Too late if mujoco was imported first.)
-if (
-    sys.platform.startswith("linux")
-    and not os.environ.get("DISPLAY")
-    and not os.environ.get("WAYLAND_DISPLAY")
-):  # the same test as _headless(), which cannot be defined above the imports
-    os.environ.setdefault("MUJOCO_GL", "egl")
+import mujoco  # isort: skip  (after the EGL choice made by neuromanip.sim.gl)
 
-import mujoco
-import numpy as np
-from numpy.typing import NDArray
-
-
-def _headless() -> bool:
-    """True on a Linux machine without an X11 or Wayland display."""
-    return (
-        sys.platform.startswith("linux")
-        and not os.environ.get("DISPLAY")
-        and not os.environ.get("WAYLAND_DISPLAY")
-    )
-
-
-def _check_gl_backend() -> None:
-    """Refuse to render with GLFW on a headless machine (GLFW would abort the process)."""
-    from mujoco import gl_context
-
-    backend = getattr(getattr(gl_context, "GLContext", None), "__module__", "") or ""
-    if _headless() and backend.startswith("mujoco.glfw"):
-        raise RuntimeError(
-            "MuJoCo chose its GLFW backend, which cannot render without a display; set "
-            "MUJOCO_GL=egl (or osmesa) in the environment before mujoco is first imported"
-        )
-
-
-@dataclasses.dataclass(frozen=True)
-class MuJoCoArmConfig:
-    """Physical constants of the MuJoCo arm (the kinematics come from ``ArmConfig``)."""
-
-    timestep_s: float = knob(0.002, "physics step (s); 25 steps per 50 ms control cycle")
-    gravity_m_s2: float = knob(9.81, "gravitational acceleration along -z (m/s^2)")
-    link_outer_diameter_m: float = knob(
-        0.04, "outer diameter of each aluminium tube link (m); a common extruded size"
-    )
-    link_wall_m: float = knob(0.002, "wall thickness of each tube link (m)")
-    link_density_kg_m3: float = knob(
-        2700.0, "link material density (kg/m^3): aluminium 6061-T6 (ASM / MatWeb)"
-    )
-    joint_damping_nm_s_per_rad: float = knob(
-        0.1, "viscous friction of each joint's gearbox (N m s/rad)"
-    )
-    bandwidth_rad_s: float = knob(
-        30.0, "servo closed-loop natural frequency omega_n (rad/s), as the planar sim"
-    )
-    damping_ratio: float = knob(1.0, "servo damping ratio zeta (1 = critically damped)")
-    integral_rate_rad_s: float = knob(
-        1.0, "integral corner omega_i (rad/s): ki = kp * omega_i; 0 disables the I term"
-    )
-    torque_limit_nm: float = knob(
-        40.0, "servo torque limit per joint (N m); a large smart servo's stall torque"
-    )
-    render_width_px: int = knob(480, "width of rgb_array frames (pixels)")
-    render_height_px: int = knob(480, "height of rgb_array frames (pixels)")
-
-    def __post_init__(self) -> None:
-        owner = "MuJoCoArmConfig"
-        check_range(owner, "timestep_s", self.timestep_s, 1e-5, 0.05)
-        check_range(owner, "gravity_m_s2", self.gravity_m_s2, 0.0, 100.0)
-        check_range(owner, "link_outer_diameter_m", self.link_outer_diameter_m, 1e-4, 1.0)
-        check_range(owner, "link_wall_m", self.link_wall_m, 1e-5, self.link_outer_diameter_m / 2)
-        check_range(owner, "link_density_kg_m3", self.link_density_kg_m3, 1.0, 25_000.0)
-        check_range(owner, "joint_damping_nm_s_per_rad", self.joint_damping_nm_s_per_rad, 0.0, 1e4)
-        check_range(owner, "bandwidth_rad_s", self.bandwidth_rad_s, 0.1, 1e3)
-        check_range(owner, "damping_ratio", self.damping_ratio, 0.0, 10.0)
-        check_range(owner, "integral_rate_rad_s", self.integral_rate_rad_s, 0.0, 1e3)
-        check_range(owner, "torque_limit_nm", self.torque_limit_nm, 1e-3, 1e6)
-        check_range(owner, "render_width_px", self.render_width_px, 16, 4096)
-        check_range(owner, "render_height_px", self.render_height_px, 16, 4096)
-
-
-@dataclasses.dataclass(frozen=True)
-class LinkInertia:
-    """Mass properties of one tube link, about its centre (SI units)."""
-
-    mass_kg: float
-    axial_kgm2: float
-    transverse_kgm2: float
-
-
-def link_inertia(arm: ArmConfig, mj: MuJoCoArmConfig) -> LinkInertia:
-    """Thin-walled tube of length reach / n: mass and central moments of inertia."""
-    length = arm.reach_m / arm.n_joints
-    r_out = mj.link_outer_diameter_m / 2
-    r_in = r_out - mj.link_wall_m
-    mass = mj.link_density_kg_m3 * math.pi * (r_out**2 - r_in**2) * length
-    radii2 = r_out**2 + r_in**2
-    return LinkInertia(
-        mass_kg=mass,
-        axial_kgm2=mass * radii2 / 2,
-        transverse_kgm2=mass * (3 * radii2 + length**2) / 12,
-    )
-
-
-def driven_inertia_kgm2(arm: ArmConfig, mj: MuJoCoArmConfig) -> FloatArray:
-    """Largest inertia each joint drives (kg m²): armature plus the stretched outboard arm.
-
-    I_j = armature + Σ_{k ≥ j} (I_transverse + m ((k − j) L + L/2)²) (parallel axes).
-    """
-    n = arm.n_joints
-    length = arm.reach_m / n
-    link = link_inertia(arm, mj)
-    inertia = np.full(n, arm.joint_inertia_kgm2)
-    for j in range(n):
-        for k in range(j, n):
-            lever = (k - j) * length + length / 2
-            inertia[j] += link.transverse_kgm2 + link.mass_kg * lever**2
-    return inertia
-
-
-@dataclasses.dataclass(frozen=True)
-class ServoGains:
-    """Per-joint PID gains: kp (N m/rad), kv (N m s/rad, actuator part), ki (N m/(rad s))."""
-
-    kp: FloatArray
-    kv: FloatArray
-    ki: FloatArray
-
-
-def servo_gains(arm: ArmConfig, mj: MuJoCoArmConfig) -> ServoGains:
-    """Gains for bandwidth ω_n and damping ratio ζ on each joint's driven inertia.
-
-    kp = I ω_n², kv = 2 ζ I ω_n − joint damping (the joint's own friction supplies the
-    rest of the damping), ki = kp ω_i.
-    """
-    inertia = driven_inertia_kgm2(arm, mj)
-    omega = mj.bandwidth_rad_s
-    kp = inertia * omega**2
-    kv = np.maximum(2 * mj.damping_ratio * inertia * omega - mj.joint_damping_nm_s_per_rad, 0.0)
-    ki = kp * mj.integral_rate_rad_s
-    return ServoGains(kp=kp, kv=kv, ki=ki)
+__all__ = [
+    "LinkInertia",
+    "MuJoCoArm",
+    "MuJoCoArmConfig",
+    "ServoGains",
+    "arm_mjcf",
+    "driven_inertia_kgm2",
+    "link_inertia",
+    "servo_gains",
+]
 
 
 def _f(value: float) -> str:

@@ -27,7 +27,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import Knobs, check_range, knob
 from neuromanip.errors import UserError
 
 FloatArray = NDArray[np.float64]
@@ -37,7 +37,7 @@ MAX_JOINTS = 7
 
 
 @dataclasses.dataclass(frozen=True)
-class ArmConfig:
+class ArmConfig(Knobs):
     """Planar arm, task and controller parameters. Paper values are marked (paper)."""
 
     n_joints: int = knob(3, "number of revolute joints (2-7; the paper uses 2-4)")
@@ -45,12 +45,13 @@ class ArmConfig:
         1.0,
         "total arm length (m), split into equal links: homogeneous kinematics as in the "
         "paper; 1 m is the reach of common industrial arms (UR5 0.85 m, UR10 1.3 m)",
+        range=(1e-3, 1e3),
     )
-    step_rad: float = knob(0.05, "set-point change of one action (rad) (paper)")
+    step_rad: float = knob(0.05, "set-point change of one action (rad) (paper)", range=(1e-6, 1.0))
     control_dt_s: float = knob(0.05, "control cycle (s) (paper)")
-    max_steps: int = knob(60, "control steps per episode (paper)")
+    max_steps: int = knob(60, "control steps per episode (paper)", range=(1, 100_000))
     success_reward: float = knob(0.9, "final reward that counts as success (paper)")
-    substeps: int = knob(10, "integration sub-steps per control cycle (5 ms each)")
+    substeps: int = knob(10, "integration sub-steps per control cycle (5 ms each)", range=(1, 1000))
     joint_inertia_kgm2: float = knob(0.05, "rotor inertia seen by each joint (kg m^2)")
     kp_nm_per_rad: float = knob(45.0, "PID proportional gain (N m/rad): omega_n = 30 rad/s")
     ki_nm_per_rad_s: float = knob(20.0, "PID integral gain (N m/(rad s))")
@@ -61,7 +62,9 @@ class ArmConfig:
         "limit of every other joint, symmetric (rad); 160 deg as on industrial elbows",
     )
     goal_radius_min: float = knob(
-        0.2, "inner goal radius as a fraction of reach (the folded arm cannot go closer)"
+        0.2,
+        "inner goal radius as a fraction of reach (the folded arm cannot go closer)",
+        range=(0.0, 1.0),
     )
     goal_radius_max: float = knob(0.95, "outer goal radius as a fraction of reach")
     goal_angle_rad: float = knob(
@@ -72,19 +75,15 @@ class ArmConfig:
         0.1, "uniform noise on the home pose at reset (rad), as in Gymnasium's Reacher"
     )
 
-    def __post_init__(self) -> None:
+    def check(self) -> None:
+        """An integer joint count of 2-7 (named as the CLI option); outer goal radius at
+        least the inner one."""
         if not (isinstance(self.n_joints, int) and MIN_JOINTS <= self.n_joints <= MAX_JOINTS):
             raise UserError(
                 f"--joints: {self.n_joints!r} is not allowed; use an integer from "
                 f"{MIN_JOINTS} to {MAX_JOINTS}"
             )
-        owner = "ArmConfig"
-        check_range(owner, "reach_m", self.reach_m, 1e-3, 1e3)
-        check_range(owner, "step_rad", self.step_rad, 1e-6, 1.0)
-        check_range(owner, "max_steps", self.max_steps, 1, 100_000)
-        check_range(owner, "substeps", self.substeps, 1, 1000)
-        check_range(owner, "goal_radius_min", self.goal_radius_min, 0.0, 1.0)
-        check_range(owner, "goal_radius_max", self.goal_radius_max, self.goal_radius_min, 1.0)
+        check_range("ArmConfig", "goal_radius_max", self.goal_radius_max, self.goal_radius_min, 1.0)
 
     @property
     def link_lengths_m(self) -> FloatArray:

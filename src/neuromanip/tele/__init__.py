@@ -2,24 +2,31 @@
 (SMA hand + the seed's PWM controller + camera feedback), clients, the glove input and the
 browser viewer.
 
-``tele.viewer`` (``HandViewer``, ``ViewerSession``) needs the ``viewer`` extra (viser); it
-is imported on its own so that the server runs without it. See docs/telemanipulation.md.
+The names below load on first use: ``from neuromanip.tele import ServerConfig`` imports
+only the light ``tele.config``, not the simulator or torch. ``tele.viewer``
+(``HandViewer``, ``ViewerSession``) needs the ``viewer`` extra (viser) to draw; it is
+imported on its own so that the server runs without it. See docs/telemanipulation.md.
 """
 
-from neuromanip.tele.client import TeleClient as TeleClient
-from neuromanip.tele.client import parse_address as parse_address
-from neuromanip.tele.controller import PWMAdapterConfig as PWMAdapterConfig
-from neuromanip.tele.controller import PWMDutyController as PWMDutyController
-from neuromanip.tele.feedback import CameraFeedback as CameraFeedback
-from neuromanip.tele.feedback import TruthFeedback as TruthFeedback
-from neuromanip.tele.glove import GloveRecording as GloveRecording
-from neuromanip.tele.glove import read_glove_csv as read_glove_csv
-from neuromanip.tele.protocol import SCHEMA_VERSION as SCHEMA_VERSION
-from neuromanip.tele.protocol import ProtocolError as ProtocolError
-from neuromanip.tele.server import ServerConfig as ServerConfig
-from neuromanip.tele.server import ServerThread as ServerThread
-from neuromanip.tele.server import TeleServer as TeleServer
-from neuromanip.tele.slave import DutyController as DutyController
-from neuromanip.tele.slave import PIDutyController as PIDutyController
-from neuromanip.tele.slave import SlaveConfig as SlaveConfig
-from neuromanip.tele.slave import SlaveHand as SlaveHand
+import lazy_loader as lazy
+
+__getattr__, __dir__, __all__ = lazy.attach(
+    __name__,
+    submod_attrs={
+        "client": ["TeleClient", "parse_address"],
+        "config": [
+            "PWMAdapterConfig",
+            "ServerConfig",
+            "SlaveConfig",
+            "check_bind",
+            "is_loopback",
+        ],
+        "controller": ["PWMDutyController"],
+        "feedback": ["CameraFeedback", "TruthFeedback"],
+        "glove": ["GloveRecording", "read_glove_csv", "write_glove_csv", "demo_recording"],
+        "protocol": ["SCHEMA_VERSION", "ProtocolError"],
+        "server": ["ServerThread", "TeleServer"],
+        "slave": ["DutyController", "PIConfig", "PIDutyController", "SlaveHand"],
+        "viewer": ["HandViewer", "ViewerSession"],
+    },
+)

@@ -27,51 +27,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import typing
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob, with_overrides
-from neuromanip.control.pwm import NOISY_SENSOR, PWMConfig, PWMController
+from neuromanip.config import with_overrides
+from neuromanip.control.pwm.config import NOISY_SENSOR, PWMConfig
+from neuromanip.control.pwm.controller import PWMController
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import SMAHand
+from neuromanip.tele.config import CONTROLLER_KINDS as CONTROLLER_KINDS
+from neuromanip.tele.config import ControllerKind as ControllerKind
+from neuromanip.tele.config import PWMAdapterConfig as PWMAdapterConfig
+from neuromanip.tele.config import check_controller_kind as check_controller_kind
 
 FloatArray = NDArray[np.float64]
-ControllerKind = Literal["pwm", "pi"]
-CONTROLLER_KINDS: tuple[str, ...] = ("pwm", "pi")
 #: The checkpoint kind the SMA study writes (``studies.sma.CHECKPOINT_KIND``).
 SMA_CHECKPOINT_KIND = "sma-pwm-controller"
-
-
-@dataclasses.dataclass(frozen=True)
-class PWMAdapterConfig:
-    """How an operator's reference stream is turned into the PWM controller's moves."""
-
-    min_change_deg: float = knob(
-        0.0,
-        "a joint's reference is passed on as a new move when it differs from the last one "
-        "passed by at least this (deg); smaller changes wait for steady_s",
-    )
-    steady_s: float = knob(
-        0.2, "a reference unchanged for this long is passed on whatever its change (s)"
-    )
-    min_interval_s: float = knob(
-        0.1,
-        "shortest time between two moves of one joint (s); a change in between waits "
-        "(0: every control tick may start one). 0.1: a move costs three generalised-network "
-        "evaluations (~1.5 ms idle, up to 14 ms on a busy machine), at every 50 Hz tick up "
-        "to 70 % of a core of the server's event loop; demo-wave RMSE 6.6 deg at 0, 6.7 at "
-        "0.04, 7.7 at 0.06, 8.5 at 0.1 and 0.2 (docs/telemanipulation.md)",
-    )
-
-    def __post_init__(self) -> None:
-        owner = "PWMAdapterConfig"
-        check_range(owner, "min_change_deg", self.min_change_deg, 0.0, 90.0)
-        check_range(owner, "steady_s", self.steady_s, 0.0, 60.0)
-        check_range(owner, "min_interval_s", self.min_interval_s, 0.0, 60.0)
 
 
 def pwm_config_from_json(data: Any, *, source: str) -> PWMConfig:
@@ -193,11 +167,3 @@ class PWMDutyController:
             self.passed_rad = np.where(new, ref, self.passed_rad)
             self.pwm.set_reference(self.passed_rad[None, :], measured[None, :])
         return np.asarray(self.pwm.step(measured[None, :])[0], dtype=np.float64)
-
-
-def check_controller_kind(kind: str) -> ControllerKind:
-    """``kind`` if it is a known controller, else ``UserError`` naming ``--controller``."""
-    if kind not in CONTROLLER_KINDS:
-        allowed = ", ".join(CONTROLLER_KINDS)
-        raise UserError(f"--controller {kind!r} is not allowed; choose one of {allowed}")
-    return typing.cast(ControllerKind, kind)

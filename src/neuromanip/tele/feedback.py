@@ -36,26 +36,19 @@ import dataclasses
 import multiprocessing
 import typing
 from multiprocessing.connection import Connection
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import SMAHand
+from neuromanip.tele.config import FEEDBACK_KINDS as FEEDBACK_KINDS
+from neuromanip.tele.config import FeedbackKind as FeedbackKind
+from neuromanip.tele.config import check_feedback_kind as check_feedback_kind
 
 FloatArray = NDArray[np.float64]
-FeedbackKind = Literal["truth", "camera"]
-FEEDBACK_KINDS: tuple[str, ...] = ("truth", "camera")
 FRAME_TIMEOUT_S = 30.0  # the first picture compiles shaders; later ones take milliseconds
-
-
-def check_feedback_kind(kind: str) -> FeedbackKind:
-    """``kind`` if it is a known feedback, else ``UserError`` naming ``--feedback``."""
-    if kind not in FEEDBACK_KINDS:
-        allowed = ", ".join(FEEDBACK_KINDS)
-        raise UserError(f"--feedback {kind!r} is not allowed; choose one of {allowed}")
-    return typing.cast(FeedbackKind, kind)
 
 
 class TruthFeedback:

@@ -71,8 +71,6 @@ import struct
 from collections.abc import Mapping
 from typing import Any, Literal
 
-from neuromanip.sim.sma.hand import JOINT_NAMES
-
 SCHEMA_VERSION = 1
 SERVER_NAME = "neuromanip-tele"
 HEADER = struct.Struct("!I")
@@ -249,6 +247,10 @@ def _finite(value: Any, what: str) -> float:
 
 
 def _angles(raw: Any) -> dict[int, float]:
+    # imported here: the protocol (and the configs beside it) stay free of the
+    # simulator's numba kernels; after the first message this is a dictionary look-up
+    from neuromanip.sim.sma.hand import JOINT_NAMES
+
     if isinstance(raw, list):
         if len(raw) != len(JOINT_NAMES):
             raise _bad(f"angles_rad as a list must hold {len(JOINT_NAMES)} values")

@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import dataclasses
 import hmac
-import ipaddress
 import json
 import logging
 import math
@@ -30,85 +28,17 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
-from neuromanip.config import check_range, knob
-from neuromanip.errors import UserError
 from neuromanip.tele import protocol as P
-from neuromanip.tele.slave import CameraFeed, SlaveConfig, SlaveHand, open_camera
+from neuromanip.tele.config import MIN_TOKEN_CHARS as MIN_TOKEN_CHARS
+from neuromanip.tele.config import ServerConfig as ServerConfig
+from neuromanip.tele.config import SlaveConfig
+from neuromanip.tele.config import check_bind as check_bind
+from neuromanip.tele.config import is_loopback as is_loopback
+from neuromanip.tele.slave import CameraFeed, SlaveHand, open_camera
 
 log = logging.getLogger(__name__)
 
-MIN_TOKEN_CHARS = 16
 SIM_SLICE_S = 0.002  # simulated time between two chances for the readers to run (s)
-
-
-def is_loopback(host: str) -> bool:
-    """True for ``localhost`` and loopback IP literals (127.0.0.0/8, ::1); any other name or
-    address, including the wildcard ``0.0.0.0``, is not loopback."""
-    if host.strip().lower() == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host.strip("[]")).is_loopback
-    except ValueError:
-        return False
-
-
-def check_bind(host: str, token: str | None) -> None:
-    """``UserError`` unless the server may listen on ``host`` with ``token``: off loopback a
-    token of at least ``MIN_TOKEN_CHARS`` characters is required."""
-    if token is not None and len(token) < MIN_TOKEN_CHARS:
-        raise UserError(
-            f"--token must have at least {MIN_TOKEN_CHARS} characters "
-            "(e.g. python -c 'import secrets; print(secrets.token_urlsafe(24))')"
-        )
-    if token is not None and len(token) > P.MAX_TOKEN_CHARS:
-        raise UserError(f"--token must have at most {P.MAX_TOKEN_CHARS} characters")
-    if not is_loopback(host) and token is None:
-        raise UserError(
-            f"--host {host!r} is not a loopback address: listening there requires --token "
-            "(clients must present it); without a token use --host 127.0.0.1"
-        )
-
-
-@dataclasses.dataclass(frozen=True)
-class ServerConfig:
-    """Where the slave server listens and how it treats clients."""
-
-    host: str = knob("127.0.0.1", "address to listen on; off loopback a --token is required")
-    port: int = knob(8765, "TCP port (0: any free port)")
-    token: str | None = knob(None, "shared secret clients must present (required off loopback)")
-    publish_hz: float = knob(
-        200.0,
-        "state messages per second (Hz); a client may ask for fewer (hello max_hz). 200 Hz "
-        "keeps command-to-state latency at ~2.5 ms + transport on average",
-    )
-    max_clients: int = knob(128, "most simultaneous connections; more get 'server_full'")
-    max_message_bytes: int = knob(
-        P.DEFAULT_MAX_CLIENT_MESSAGE_BYTES, "largest client frame accepted (bytes)"
-    )
-    max_messages_per_s: float = knob(400.0, "sustained client messages per second")
-    burst: int = knob(100, "client messages allowed at once above the sustained rate")
-    max_rate_violations: int = knob(
-        1000, "messages dropped for rate before the connection is closed"
-    )
-    max_bad_messages: int = knob(20, "malformed messages before the connection is closed")
-    handshake_timeout_s: float = knob(5.0, "time a new connection has to send hello (s)")
-    max_send_buffer_bytes: int = knob(
-        256 * 1024, "unsent bytes above which a slow client misses state messages"
-    )
-
-    def __post_init__(self) -> None:
-        owner = "ServerConfig"
-        check_bind(self.host, self.token)
-        check_range(owner, "port", self.port, 0, 65535)
-        check_range(owner, "publish_hz", self.publish_hz, 1.0, 1000.0)
-        check_range(owner, "max_clients", self.max_clients, 1, 10000)
-        check_range(owner, "max_message_bytes", self.max_message_bytes, 256, 16 * 1024 * 1024)
-        check_range(owner, "max_messages_per_s", self.max_messages_per_s, 1.0, 1e6)
-        check_range(owner, "burst", self.burst, 1, 1e6)
-        check_range(owner, "max_rate_violations", self.max_rate_violations, 1, 1e9)
-        check_range(owner, "max_bad_messages", self.max_bad_messages, 1, 1e9)
-        check_range(owner, "handshake_timeout_s", self.handshake_timeout_s, 0.05, 600.0)
-        check_range(owner, "max_send_buffer_bytes", self.max_send_buffer_bytes, 1024, 1 << 30)
 
 
 class _Client:

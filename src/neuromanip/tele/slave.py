@@ -49,16 +49,14 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import Knobs, knob
 from neuromanip.errors import UserError
-from neuromanip.sim.sma.hand import JOINT_NAMES, HandConfig, SMAHand
+from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
 from neuromanip.sim.sma.mjcf import passive_pose_rad
-from neuromanip.tele.controller import (
-    PWMAdapterConfig,
-    PWMDutyController,
-    check_controller_kind,
-)
-from neuromanip.tele.feedback import Feedback, check_feedback_kind, open_feedback
+from neuromanip.tele.config import PWMAdapterConfig, check_controller_kind
+from neuromanip.tele.config import SlaveConfig as SlaveConfig
+from neuromanip.tele.controller import PWMDutyController
+from neuromanip.tele.feedback import Feedback, open_feedback
 
 FloatArray = NDArray[np.float64]
 
@@ -84,25 +82,23 @@ class DutyController(Protocol):
 
 
 @dataclasses.dataclass(frozen=True)
-class PIConfig:
+class PIConfig(Knobs):
     """Gains of the PI baseline controller: the best RMSE of a small grid (kp 0.5–4, ki
     0.3–2, hold duties 0.2–0.42 / 0.3–0.7) on steps 30/60/90/20/45/0 deg, 4 s each, of the
     default hand at 20 °C (16.5 deg RMS, mostly the wires' ~1 s heating lag)."""
 
-    limit_rad: float = knob(math.radians(100.0), "upper limit of the pulled joints (rad)")
-    hold_duty_zero: float = knob(0.35, "feed-forward duty near the rest pose (0-1)")
-    hold_duty_limit: float = knob(0.70, "feed-forward duty at the joint limit (0-1)")
-    kp_per_rad: float = knob(1.0, "proportional gain (duty per rad of error)")
-    ki_per_rad_s: float = knob(1.0, "integral gain (duty per rad s)")
+    limit_rad: float = knob(
+        math.radians(100.0), "upper limit of the pulled joints (rad)", range=(1e-3, math.pi)
+    )
+    hold_duty_zero: float = knob(
+        0.35, "feed-forward duty near the rest pose (0-1)", range=(0.0, 1.0)
+    )
+    hold_duty_limit: float = knob(
+        0.70, "feed-forward duty at the joint limit (0-1)", range=(0.0, 1.0)
+    )
+    kp_per_rad: float = knob(1.0, "proportional gain (duty per rad of error)", range=(0.0, 100.0))
+    ki_per_rad_s: float = knob(1.0, "integral gain (duty per rad s)", range=(0.0, 100.0))
     off_below_rad: float = knob(math.radians(1.0), "reference below which the wire is off (rad)")
-
-    def __post_init__(self) -> None:
-        owner = "PIConfig"
-        check_range(owner, "hold_duty_zero", self.hold_duty_zero, 0.0, 1.0)
-        check_range(owner, "hold_duty_limit", self.hold_duty_limit, 0.0, 1.0)
-        check_range(owner, "kp_per_rad", self.kp_per_rad, 0.0, 100.0)
-        check_range(owner, "ki_per_rad_s", self.ki_per_rad_s, 0.0, 100.0)
-        check_range(owner, "limit_rad", self.limit_rad, 1e-3, math.pi)
 
 
 class PIDutyController:
@@ -172,54 +168,6 @@ def make_controller(
         state_path=state_path,
         noisy_sensor=noisy_sensor,
     )
-
-
-@dataclasses.dataclass(frozen=True)
-class SlaveConfig:
-    """The simulated slave: hand, controller rate, ambient, camera."""
-
-    hand: HandConfig = knob(HandConfig(), "the SMA hand (see HandConfig)")  # noqa: RUF009
-    control_hz: float = knob(50.0, "controller rate (Hz); the seed's PWM controller: 50 Hz")
-    ambient_c: float = knob(20.0, "ambient temperature (deg C)")
-    camera_hz: float = knob(0.0, "camera pictures per second (0: no camera; needs headless GL)")
-    controller: str = knob(
-        "pwm", "'pwm' (the seed's two-duty PWM controller) or 'pi' (the PI baseline)"
-    )
-    controller_state: str | None = knob(
-        None,
-        "SMA-study controller checkpoint (safetensors) for the PWM networks; none: the "
-        "controller's physical prior, retuned online",
-    )
-    adapter: PWMAdapterConfig = knob(  # noqa: RUF009
-        PWMAdapterConfig(), "how the reference stream becomes PWM moves (PWMAdapterConfig)"
-    )
-    feedback: str = knob(
-        "truth",
-        "'truth' (the simulator's angles) or 'camera' (read from the markers; the PWM "
-        "controller then uses control.pwm.NOISY_SENSOR's settings)",
-    )
-    camera_seed: int = knob(0, "seed of the camera's sensor noise (feedback camera)")
-    camera_wait: bool = knob(
-        False,
-        "feedback camera: wait for every picture (deterministic; a busy machine then holds "
-        "up the server) instead of keeping the last measurement while it is not ready",
-    )
-    max_catch_up_s: float = knob(
-        0.02,
-        "most simulated time one tick may run to catch up with the wall clock (s); after a "
-        "longer stall the simulation drops the time instead of blocking the server",
-    )
-
-    def __post_init__(self) -> None:
-        owner = "SlaveConfig"
-        check_range(owner, "control_hz", self.control_hz, 1.0, 1000.0)
-        check_range(owner, "ambient_c", self.ambient_c, -40.0, 80.0)
-        check_range(owner, "camera_hz", self.camera_hz, 0.0, 30.0)
-        check_range(owner, "max_catch_up_s", self.max_catch_up_s, 1e-3, 10.0)
-        check_controller_kind(self.controller)
-        check_feedback_kind(self.feedback)
-        if self.controller_state is not None and self.controller != "pwm":
-            raise UserError("--controller-state is only used with --controller pwm")
 
 
 class SlaveHand:
@@ -396,7 +344,7 @@ class CameraFeed:
     def _capture(self, angles_rad: FloatArray, t_s: float) -> dict[str, Any]:
         from PIL import Image
 
-        from neuromanip.vision.angles import estimate_joint_angles
+        from neuromanip.vision.angles.estimator import estimate_joint_angles
 
         image = self._camera.capture(np.asarray(angles_rad, dtype=np.float64))
         buf = io.BytesIO()

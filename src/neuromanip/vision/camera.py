@@ -1,6 +1,5 @@
-"""The camera (seed 002, section 7): a 160 × 120 picture of the SMA hand and the options of
-the seed's capture card (brightness, contrast, saturation), plus sensor noise and white
-balance.
+"""The camera (seed 002, section 7): a 160 × 120 picture of the SMA hand, rendered offscreen
+by MuJoCo through the calibrated pinhole camera of the scene.
 
 Camera model (``PinholeCamera``)
     A pinhole camera read from the compiled MuJoCo model, never typed in: the focal length
@@ -13,22 +12,8 @@ Camera model (``PinholeCamera``)
     measured, so the projection of a marker's centre and its blob's centroid compare
     directly.
 
-Image model (``ImageModel``), applied to the rendered picture in this order
-    1. white balance: per-channel gains (r, g, b) on the sensor's RGB;
-    2. sensor noise: Gaussian, standard deviation ``noise_std`` (8-bit levels), per pixel
-       and channel, from a seeded generator;
-    3. the capture card, in YCbCr (ITU-R BT.601, full range; Y = 0.299 R + 0.587 G +
-       0.114 B, Cb = 0.564 (B − Y), Cr = 0.713 (R − Y)) with its three sliders on the
-       card's 0–255 scale, 128 neutral:
-          contrast    Y ← 128 + (contrast/128) (Y − 128)
-          brightness  Y ← Y + (brightness − 128)
-          saturation  Cb, Cr ← (saturation/128) Cb, Cr
-    4. back to RGB, clipped to 0–255 and rounded to 8 bits.
-
-    Lowering the brightness from 128 to 16 (seed Fig. 16) drops the luma by 112 levels:
-    grey and white parts (no chroma) go black while strongly coloured ones keep colour,
-    red markers as dark red; raising the saturation from 128 to 255 (Fig. 17) then doubles
-    the chroma, so the markers come back bright red on a dark green hand.
+The image model applied after rendering (``ImageModel``, the capture card's settings, and the
+seed's ``*_SETTINGS``) lives in the light module ``vision.image``; it is re-exported here.
 """
 
 from __future__ import annotations
@@ -37,20 +22,23 @@ import dataclasses
 import math
 from typing import Any
 
-import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
 from neuromanip.sim import mujoco_arm as _gl
 from neuromanip.sim.sma.hand import HandConfig
 from neuromanip.sim.sma.mjcf import HandGeometry, HandScene, SceneConfig
+from neuromanip.vision.image import DARKENED_SETTINGS as DARKENED_SETTINGS
+from neuromanip.vision.image import NORMAL_SETTINGS as NORMAL_SETTINGS
+from neuromanip.vision.image import TUNED_SETTINGS as TUNED_SETTINGS
+from neuromanip.vision.image import Image as Image
+from neuromanip.vision.image import ImageModel as ImageModel
+from neuromanip.vision.image import check_image as check_image
 
 import mujoco  # isort: skip  (after the EGL choice made by neuromanip.sim.mujoco_arm)
 
 FloatArray = NDArray[np.float64]
-Image = NDArray[np.uint8]
 
 EGL_HINT = (
     "set MUJOCO_GL=egl in the environment before Python starts (headless rendering; needs "
@@ -128,104 +116,6 @@ def camera_from_mujoco(
         rotation=rotation,
         position=np.array(data.cam_xpos[cam], dtype=np.float64),
     )
-
-
-@dataclasses.dataclass(frozen=True)
-class ImageModel:
-    """Camera and capture-card settings applied to a rendered picture (see module notes)."""
-
-    brightness: float = knob(128.0, "capture card brightness, 0-255, 128 neutral (luma offset)")
-    contrast: float = knob(128.0, "capture card contrast, 0-255, 128 neutral (luma gain /128)")
-    saturation: float = knob(
-        128.0, "capture card saturation, 0-255, 128 neutral (chroma gain /128)"
-    )
-    white_balance: tuple[float, float, float] = knob(
-        (1.0, 1.0, 1.0), "white balance gains on R, G, B (-); (1, 1, 1) is neutral"
-    )
-    noise_std: float = knob(0.0, "Gaussian sensor noise, standard deviation (8-bit levels)")
-
-    def __post_init__(self) -> None:
-        owner = "ImageModel"
-        for name in ("brightness", "contrast", "saturation"):
-            check_range(owner, name, getattr(self, name), 0.0, 255.0)
-        if len(self.white_balance) != 3:
-            raise UserError(f"{owner}: white_balance must be three gains (R, G, B)")
-        for gain in self.white_balance:
-            check_range(owner, "white_balance", gain, 0.0, 4.0)
-        check_range(owner, "noise_std", self.noise_std, 0.0, 100.0)
-
-    @property
-    def is_identity(self) -> bool:
-        """True when the model leaves every picture unchanged."""
-        return self == ImageModel()
-
-    def apply(self, image: Image, rng: np.random.Generator | None = None) -> Image:
-        """The picture as the capture card delivers it (uint8, same shape).
-
-        Steps 1, 3 and 4 are linear in RGB, so they run as one affine colour transform
-        (``card_matrix``; OpenCV ``transform`` in float32, as the steps one by one were);
-        with sensor noise, added after the white balance, steps 3 and 4 are the
-        transform."""
-        check_image(image)
-        if self.is_identity:
-            return image.copy()
-        rgb = image.astype(np.float32)
-        if self.noise_std > 0:
-            if rng is None:
-                raise UserError("ImageModel: noise_std > 0 needs a random generator (rng=)")
-            rgb *= np.asarray(self.white_balance, dtype=np.float32)  # step 1
-            rgb += rng.normal(0.0, self.noise_std, size=rgb.shape).astype(np.float32)  # 2
-            out = cv2.transform(rgb, self.card_matrix(white_balance=False))
-        else:
-            out = cv2.transform(rgb, self.card_matrix())
-        # clipped below at 0, then rounded (half to even, as numpy's rint) and saturated
-        return np.asarray(cv2.convertScaleAbs(cv2.max(out, 0.0)), dtype=np.uint8)
-
-    def card_matrix(self, *, white_balance: bool = True) -> FloatArray:
-        """The 3 × 4 affine map [M | offset] (8-bit levels, RGB → RGB) of steps 3 and 4,
-        preceded by step 1 if ``white_balance``."""
-        to_ycc = np.array(
-            [
-                [0.299, 0.587, 0.114],
-                [-0.564 * 0.299, -0.564 * 0.587, 0.564 * (1.0 - 0.114)],  # 0.564 (B − Y)
-                [0.713 * (1.0 - 0.299), -0.713 * 0.587, -0.713 * 0.114],  # 0.713 (R − Y)
-            ]
-        )
-        to_rgb = np.array([[1.0, 0.0, 1.402], [1.0, -0.344136, -0.714136], [1.0, 1.772, 0.0]])
-        gain = self.saturation / 128.0
-        card = np.diag([self.contrast / 128.0, gain, gain])
-        linear = to_rgb @ card @ to_ycc
-        if white_balance:
-            linear = linear @ np.diag(np.asarray(self.white_balance, dtype=np.float64))
-        luma_offset = 128.0 * (1.0 - self.contrast / 128.0) + (self.brightness - 128.0)
-        offset = to_rgb @ np.array([luma_offset, 0.0, 0.0])
-        return np.hstack([linear, offset[:, None]])
-
-
-#: The seed's picture sequence (section 7): the card's defaults, then brightness 128 → 16
-#: (Fig. 16), then saturation 128 → 255 (Fig. 17).
-NORMAL_SETTINGS = ImageModel()
-DARKENED_SETTINGS = ImageModel(brightness=16.0)
-TUNED_SETTINGS = ImageModel(brightness=16.0, saturation=255.0)
-
-
-def check_image(image: object, *, width: int | None = None, height: int | None = None) -> None:
-    """``UserError`` unless ``image`` is a non-empty (H, W, 3) uint8 array (of the size)."""
-    if not isinstance(image, np.ndarray):
-        raise UserError(f"an image must be a numpy array, got {type(image).__name__}")
-    if image.dtype != np.uint8:
-        raise UserError(f"an image must have dtype uint8 (8-bit RGB), got {image.dtype}")
-    if image.ndim != 3 or image.shape[2] != 3:
-        raise UserError(f"an image must have shape (height, width, 3), got {image.shape}")
-    if image.size == 0:
-        raise UserError(f"the image is empty (shape {image.shape})")
-    if (width is not None and image.shape[1] != width) or (
-        height is not None and image.shape[0] != height
-    ):
-        raise UserError(
-            f"the image is {image.shape[1]} x {image.shape[0]} px; this camera is calibrated "
-            f"for {width} x {height}"
-        )
 
 
 def _renderer(model: Any, height: int, width: int) -> Any:

@@ -32,8 +32,11 @@ from numpy.typing import NDArray
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
 from neuromanip.sim.sma.mjcf import SceneConfig
-from neuromanip.vision.angles import ESTIMATED_JOINTS, EstimatorConfig, JointAngleEstimator
-from neuromanip.vision.camera import TUNED_SETTINGS, HandCamera, ImageModel
+from neuromanip.vision.angles.config import EstimatorConfig
+from neuromanip.vision.angles.estimator import JointAngleEstimator
+from neuromanip.vision.angles.result import ESTIMATED_JOINTS
+from neuromanip.vision.camera import HandCamera
+from neuromanip.vision.image import TUNED_SETTINGS, ImageModel
 
 FloatArray = NDArray[np.float64]
 MeasureAngles = Callable[[SMAHand], FloatArray]

@@ -21,39 +21,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from neuromanip.config import check_range, knob
-from neuromanip.errors import UserError
-from neuromanip.vision.camera import Image, check_image
+from neuromanip.vision.image import Image, check_image
+from neuromanip.vision.segment_config import SegmentConfig as SegmentConfig
 
 FloatArray = NDArray[np.float64]
-
-
-@dataclasses.dataclass(frozen=True)
-class SegmentConfig:
-    """Thresholds of the red-marker segmentation (OpenCV HSV units: H 0-179, S, V 0-255)."""
-
-    hue_low_max: int = knob(8, "upper end of the low red hue range [0, h] (OpenCV hue)")
-    hue_high_min: int = knob(170, "lower end of the high red hue range [h, 179] (OpenCV hue)")
-    saturation_min: int = knob(150, "minimum saturation of a red pixel (0-255)")
-    value_min: int = knob(60, "minimum value (brightness) of a red pixel (0-255)")
-    open_px: int = knob(0, "size of the elliptic opening element (px); 0 = no opening")
-    min_area_px: int = knob(6, "smallest blob kept (px)")
-    max_area_px: int = knob(400, "largest blob kept (px)")
-
-    def __post_init__(self) -> None:
-        owner = "SegmentConfig"
-        check_range(owner, "hue_low_max", self.hue_low_max, 0, 179)
-        check_range(owner, "hue_high_min", self.hue_high_min, 0, 179)
-        check_range(owner, "saturation_min", self.saturation_min, 0, 255)
-        check_range(owner, "value_min", self.value_min, 0, 255)
-        check_range(owner, "open_px", self.open_px, 0, 15)
-        check_range(owner, "min_area_px", self.min_area_px, 1, 10**6)
-        check_range(owner, "max_area_px", self.max_area_px, self.min_area_px, 10**7)
-        if self.hue_low_max >= self.hue_high_min:
-            raise UserError(
-                f"{owner}: hue_low_max={self.hue_low_max} must be below "
-                f"hue_high_min={self.hue_high_min} (two ranges around red)"
-            )
 
 
 @dataclasses.dataclass(frozen=True)

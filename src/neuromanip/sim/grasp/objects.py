@@ -56,27 +56,37 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import Knobs, knob
 from neuromanip.errors import UserError
 
 
 @dataclasses.dataclass(frozen=True)
-class ObjectSpec:
+class ObjectSpec(Knobs):
     """One grasp object: its name and surface compliance (its size and mass are shared)."""
 
     name: str = knob("object", "label used in results and figures")
-    stiffness_n_per_m: float = knob(1000.0, "normal contact stiffness K of the surface (N/m)")
+    stiffness_n_per_m: float = knob(
+        1000.0, "normal contact stiffness K of the surface (N/m)", range=(1e-3, 1e6)
+    )
     damping_ratio: float = knob(
-        1.0, "contact damping ratio zeta on the object's mass: C = 2 zeta sqrt(K m)"
+        1.0,
+        "contact damping ratio zeta on the object's mass: C = 2 zeta sqrt(K m)",
+        range=(0.0, 10.0),
     )
     friction: float = knob(
-        0.8, "Coulomb friction coefficient against the hand's rubber pads (rubber on rubber)"
+        0.8,
+        "Coulomb friction coefficient against the hand's rubber pads (rubber on rubber)",
+        range=(0.0, 5.0),
     )
     crush_strain: float = knob(
-        0.3, "compression / radius above which the object counts as crushed (damaged)"
+        0.3,
+        "compression / radius above which the object counts as crushed (damaged)",
+        range=(0.0, 1.0),
     )
 
     def __post_init__(self) -> None:
+        """Name and numbers first (a clear error for a wrong type, NaN or a negative
+        stiffness), then the declared ranges, each error naming the object."""
         owner = f"ObjectSpec({self.name!r})"
         if not isinstance(self.name, str) or not self.name:
             raise UserError(f"{owner}: name={self.name!r} must be a non-empty string")
@@ -89,10 +99,10 @@ class ObjectSpec:
                 f"{owner}: stiffness_n_per_m={self.stiffness_n_per_m!r} must be positive "
                 "(a physical stiffness in N/m; allowed range (0, 1e6])"
             )
-        check_range(owner, "stiffness_n_per_m", self.stiffness_n_per_m, 1e-3, 1e6)
-        check_range(owner, "damping_ratio", self.damping_ratio, 0.0, 10.0)
-        check_range(owner, "friction", self.friction, 0.0, 5.0)
-        check_range(owner, "crush_strain", self.crush_strain, 0.0, 1.0)
+        try:
+            super().__post_init__()
+        except UserError as exc:  # the declared checks name the class; name the object
+            raise UserError(str(exc).replace("ObjectSpec:", f"{owner}:", 1)) from None
 
     def damping_n_s_per_m(self, mass_kg: float) -> float:
         """Contact damping C = 2 ζ sqrt(K m) (N s/m) for an object of ``mass_kg``."""

@@ -37,7 +37,7 @@ import dataclasses
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from neuromanip.config import check_range, knob
+from neuromanip.config import Knobs, check_range, knob
 
 N_SENSORS = 36
 """Force sensors in all (seed: "four motors and 36 sensors")."""
@@ -71,28 +71,32 @@ FloatArray = NDArray[np.float64]
 
 
 @dataclasses.dataclass(frozen=True)
-class TactileConfig:
+class TactileConfig(Knobs):
     """Constants of the force-sensor and potentiometer model (values the seed leaves open)."""
 
     full_scale_n: float = knob(
-        10.0, "taxel force read as 127 counts (N): the FSR 402's rated upper range"
+        10.0,
+        "taxel force read as 127 counts (N): the FSR 402's rated upper range",
+        range=(1e-3, 1e4),
     )
-    turn_on_n: float = knob(0.1, "FSR turn-on force (N): below it the taxel reads exactly 0")
+    turn_on_n: float = knob(
+        0.1, "FSR turn-on force (N): below it the taxel reads exactly 0 (at most full scale / 2)"
+    )
     noise_counts: float = knob(
-        0.5, "RMS noise of a touched taxel before rounding (counts): half an LSB"
+        0.5, "RMS noise of a touched taxel before rounding (counts): half an LSB", range=(0.0, 20.0)
     )
-    pot_noise_counts: float = knob(0.5, "RMS potentiometer noise before rounding (counts)")
+    pot_noise_counts: float = knob(
+        0.5, "RMS potentiometer noise before rounding (counts)", range=(0.0, 20.0)
+    )
     reads_per_sample: int = knob(
-        10, "simulator reads averaged into one 7 Hz sample (boxcar anti-alias filter)"
+        10,
+        "simulator reads averaged into one 7 Hz sample (boxcar anti-alias filter)",
+        range=(1, 1000),
     )
 
-    def __post_init__(self) -> None:
-        owner = "TactileConfig"
-        check_range(owner, "full_scale_n", self.full_scale_n, 1e-3, 1e4)
-        check_range(owner, "turn_on_n", self.turn_on_n, 0.0, self.full_scale_n / 2)
-        check_range(owner, "noise_counts", self.noise_counts, 0.0, 20.0)
-        check_range(owner, "pot_noise_counts", self.pot_noise_counts, 0.0, 20.0)
-        check_range(owner, "reads_per_sample", self.reads_per_sample, 1, 1000)
+    def check(self) -> None:
+        """The turn-on force lies between 0 and half the full scale."""
+        check_range("TactileConfig", "turn_on_n", self.turn_on_n, 0.0, self.full_scale_n / 2)
 
 
 def force_counts(

@@ -16,13 +16,13 @@ The seed's assumptions, as built here
       ``A = Rz(θ) Tz(d) Tx(a) Rx(α)``; joint i turns about z_{i−1}, its link runs along x_i.
 
 Frames
-    World = the hand frame of ``sma_hand_mjcf`` (the camera scene): wrist at the origin,
+    World = the hand frame of ``sim.sma.geometry`` (the camera scene): wrist at the origin,
     fingers along +z at rest, palm facing −y, index at −x. Frame 0 sits at the wrist with
     z₀ = world +x (the wrist's flexion axis, across the palm), x₀ = world +z (along the
     palm), y₀ = world −y. For the four long fingers the base transform A₁⁰ then reads
     θ₁ = q_wrist, d₁ = the finger's sideways position x_d (along the wrist axis), a₁ = l₀ =
     the palm length to the knuckle (the seed's l₀) and α₁ = +90° (the lateral axis, world
-    +y). Positive angles follow ``sma_hand``: flexion turns a digit towards the palm
+    +y). Positive angles follow ``sim.sma.hand``: flexion turns a digit towards the palm
     (world −y), a positive ``abd`` towards the little finger (+x), a positive wrist angle
     turns the hand towards the palm.
 
@@ -31,11 +31,11 @@ The thumb
     tilted base whose lateral (CMC abduction) axis does not meet the common normal from the
     wrist axis at the CMC joint, so the exact DH form needs one offset along that axis,
     d₂ ≈ 11 mm for the default geometry: the only non-zero d after the base frame. With it
-    the DH hand reproduces ``sma_hand_mjcf.forward_kinematics`` for all five digits (tested
+    the DH hand reproduces ``geometry.forward_kinematics`` for all five digits (tested
     to 1e-12 m).
 
 Angles
-    The 20 angles are taken in ``sma_hand.JOINT_NAMES`` order (digit by digit ``abd``,
+    The 20 angles are taken in ``hand_config.JOINT_NAMES`` order (digit by digit ``abd``,
     ``mcp``, ``pip``, ``dip``); DH joint variables are θ = θ_offset + q. All kinematics is
     batched numpy over any leading axes.
 """
@@ -49,8 +49,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.sma.hand import DIGITS, JOINT_NAMES
-from neuromanip.sim.sma.mjcf import HandGeometry
+from neuromanip.sim.sma.geometry import HandGeometry
+from neuromanip.sim.sma.hand_config import DIGITS, JOINT_NAMES
 
 FloatArray = NDArray[np.float64]
 
@@ -236,5 +236,5 @@ class DHHand:
         self, angles_rad: ArrayLike, wrist_rad: ArrayLike = 0.0, *, world: bool = True
     ) -> FloatArray:
         """Centres of the first joint, middle and distal knuckles and the fingertip,
-        (..., 5, 4, 3): the marker layout of ``sma_hand_mjcf.forward_kinematics``."""
+        (..., 5, 4, 3): the marker layout of ``geometry.forward_kinematics``."""
         return self.frames(angles_rad, wrist_rad, world=world)[..., 2:, :3, 3]

@@ -1,40 +1,9 @@
 """SMA-actuated humanoid hand (seed 002, section 2): 20 kinematic degrees of freedom, 8 of
 them driven by Flexinol wires pulling tendons against rubber return springs.
 
-Kinematic model (20 DOF)
-    Five digits (thumb, index, middle, ring, little), four joints each, ordered digit by
-    digit as ``abd`` (sideways, at the knuckle), ``mcp`` (knuckle flexion), ``pip``
-    (middle knuckle) and ``dip`` (upper, distal knuckle): section 8's "first joint with two
-    degrees of freedom, the other two planar". For the thumb the same four slots stand for
-    CMC abduction, CMC flexion, MCP and IP. All angles in rad; 0 is the rest pose (digits
-    straight, no spread), flexion is positive. ``JOINT_NAMES`` lists them.
-
-Actuation (8 of the 20, configurable by ``HandConfig.actuators``)
-    The seed drives eight freedoms and pulls "only the upper knuckle, and across the rubber
-    it will pull up the middle knuckle too" (DIP is not controlled separately). The
-    default assignment is two wires per long finger: ``<finger>.mcp`` pulls the knuckle
-    (MCP) directly and ``<finger>.distal`` pulls the distal phalanx (DIP); a coupling rubber
-    between the distal and middle phalanx drags the middle knuckle (PIP) along, which
-    settles at ``follow_ratio`` × the distal angle. The thumb and the sideways joints are
-    kinematic only: they hold their pose (``set_passive_pose``).
-
-Mechanics of one actuator
-    Tendon path: flexing the pulled joint by θ shortens the wire path by r θ (moment arm r).
-    Wire + tendon act as a tension-only spring whose natural length is the wire's
-    phase-dependent length L(ξ) = L_M (1 − ε_L (1 − ξ)):
-
-        F = max(0, e) / c(ξ),   e = e_rest + L_M − L(ξ) − r θ,   c = L(ξ)/(E(ξ) A) + 1/k_t
-
-    with k_t the tendon stiffness. A rubber return spring with preload holds each pulled
-    joint against its tendon: τ_spring = −τ_pre − k θ (plus the coupling rubber
-    k_c (θ_dip − θ_pip) for distal units). The preload and rate are set from two wire
-    stresses: ``rest_stress_mpa`` at θ = 0 (the bias that re-stretches the cold wire;
-    Dynalloy's cooling deformation stress ~70 MPa) and ``limit_stress_mpa`` at the joint's
-    upper limit, so the cold wire (ξ = 1) is in equilibrium exactly at the rest pose.
-    Each dynamic joint: I θ'' = τ_tendon + τ_spring − b θ', integrated by semi-implicit
-    Euler with implicit damping at the wire's ``dt_s`` (1 ms), ``mech_substeps`` times per
-    step; the joint limits are hard inelastic stops. The wire stress of one step feeds the
-    next step's stress-shifted transformation temperatures (a 1 ms lag).
+The layout (20 joints, the driven freedoms) and the mechanics of an actuator are described
+with ``HandConfig`` in ``neuromanip.sim.sma.hand_config``; the compiled 1 kHz loop is
+``neuromanip.sim.sma.hand_kernels``. Their names stay importable from here.
 
 Use by a controller
     ``step(duty, ambient_c)`` advances one ``dt_s`` with a PWM duty (0–1) per wire and
@@ -44,265 +13,42 @@ Use by a controller
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from neuromanip.config import check_range, knob
 from neuromanip.errors import UserError
-from neuromanip.sim.jit import njit
-from neuromanip.sim.sma.wire import (
-    SMAWireBank,
-    WireConfig,
-    WireConstants,
-    check_duty,
-    check_temperature,
-    wire_update,
+from neuromanip.sim.sma.hand_config import (
+    ACTUATOR_KINDS,
+    DEFAULT_ACTUATORS,
+    DEFAULT_WIRE,
+    DIGITS,
+    JOINT_NAMES,
+    JOINTS,
+    VALID_ACTUATORS,
+    HandConfig,
+    joint_index,
 )
+from neuromanip.sim.sma.hand_kernels import TendonConstants, advance_kernel, tendon_tension
+from neuromanip.sim.sma.wire import SMAWireBank, check_duty, check_temperature
+
+__all__ = [
+    "ACTUATOR_KINDS",
+    "DEFAULT_ACTUATORS",
+    "DEFAULT_WIRE",
+    "DIGITS",
+    "JOINTS",
+    "JOINT_NAMES",
+    "VALID_ACTUATORS",
+    "HandConfig",
+    "SMAHand",
+    "TendonConstants",
+    "joint_index",
+    "tendon_tension",
+]
 
 FloatArray = NDArray[np.float64]
-
-DIGITS: tuple[str, ...] = ("thumb", "index", "middle", "ring", "little")
-JOINTS: tuple[str, ...] = ("abd", "mcp", "pip", "dip")
-JOINT_NAMES: tuple[str, ...] = tuple(f"{d}.{j}" for d in DIGITS for j in JOINTS)
-ACTUATOR_KINDS: tuple[str, ...] = ("mcp", "distal")
-DEFAULT_ACTUATORS: tuple[str, ...] = tuple(
-    f"{finger}.{kind}"
-    for finger in ("index", "middle", "ring", "little")
-    for kind in ACTUATOR_KINDS
-)
-VALID_ACTUATORS: tuple[str, ...] = tuple(f"{d}.{k}" for d in DIGITS for k in ACTUATOR_KINDS)
-DEFAULT_WIRE = WireConfig()
-
-
-def joint_index(name: str) -> int:
-    """Index of joint ``name`` (e.g. ``"index.pip"``) in the 20-DOF vector."""
-    try:
-        return JOINT_NAMES.index(name)
-    except ValueError:
-        raise UserError(
-            f"unknown joint {name!r}; valid joints are {', '.join(JOINT_NAMES)}"
-        ) from None
-
-
-@dataclasses.dataclass(frozen=True)
-class HandConfig:
-    """The SMA hand's mechanism. Geometry of a human-sized copper hand (seed: copper)."""
-
-    wire: WireConfig = knob(  # noqa: RUF009 (a frozen dataclass is an immutable default)
-        DEFAULT_WIRE, "the SMA wire of every actuator (Flexinol 0.006 in HT, 0.2 m)"
-    )
-    actuators: tuple[str, ...] = knob(
-        DEFAULT_ACTUATORS,
-        "driven freedoms, '<digit>.mcp' or '<digit>.distal' (seed: 8 of 20, DIP via rubber)",
-    )
-    moment_arm_m: float = knob(
-        4e-3,
-        "tendon moment arm at the pulled joint (m); 4 mm x 100 deg = 7 mm of the 8 mm stroke",
-    )
-    tendon_stiffness_n_per_m: float = knob(
-        2000.0, "series stiffness of the tendon line (N/m): ~0.3 mm braided line, 0.1 m"
-    )
-    rest_stress_mpa: float = knob(
-        70.0, "wire stress at the rest pose (MPa); Dynalloy's cooling deformation stress"
-    )
-    limit_stress_mpa: float = knob(
-        150.0,
-        "wire stress holding the pulled joint at its upper limit (MPa); below Dynalloy's "
-        "172 MPa cycling limit",
-    )
-    coupling_stiffness_nm_per_rad: float = knob(
-        2e-3, "rubber between distal and middle phalanx (N m/rad)"
-    )
-    follow_ratio: float = knob(
-        0.8, "steady middle-knuckle angle / distal-knuckle angle of a distal unit (-)"
-    )
-    abd_limit_rad: float = knob(math.radians(20.0), "sideways range, symmetric (rad): 20 deg")
-    mcp_limit_rad: float = knob(math.radians(100.0), "knuckle flexion limit (rad): 100 deg")
-    pip_limit_rad: float = knob(math.radians(110.0), "middle knuckle flexion limit (rad)")
-    dip_limit_rad: float = knob(math.radians(100.0), "distal knuckle flexion limit (rad)")
-    inertia_mcp_kgm2: float = knob(
-        5e-5, "inertia about the knuckle (kg m^2): 20 g copper finger, 90 mm, m l^2/3"
-    )
-    inertia_pip_kgm2: float = knob(7e-6, "inertia about the middle knuckle (kg m^2): 10 g, 45 mm")
-    inertia_dip_kgm2: float = knob(1e-6, "inertia about the distal knuckle (kg m^2): 5 g, 25 mm")
-    damping_mcp_nms_per_rad: float = knob(
-        1.5e-3, "knuckle damping (N m s/rad): ~0.7 of critical for the stiff tendon mode"
-    )
-    damping_pip_nms_per_rad: float = knob(1.5e-4, "middle knuckle damping (N m s/rad)")
-    damping_dip_nms_per_rad: float = knob(
-        2e-4, "distal knuckle damping (N m s/rad): ~0.6 of critical for the tendon mode"
-    )
-    mech_substeps: int = knob(1, "mechanical sub-steps per thermal step (-)")
-
-    def __post_init__(self) -> None:
-        owner = "HandConfig"
-        if not isinstance(self.actuators, tuple) or not self.actuators:
-            raise UserError(f"{owner}: actuators must be a non-empty tuple of names")
-        for name in self.actuators:
-            if name not in VALID_ACTUATORS:
-                raise UserError(
-                    f"{owner}: actuator {name!r} is not allowed; choose from "
-                    f"{', '.join(VALID_ACTUATORS)}"
-                )
-        if len(set(self.actuators)) != len(self.actuators):
-            raise UserError(f"{owner}: actuators {self.actuators!r} name one freedom twice")
-        check_range(owner, "moment_arm_m", self.moment_arm_m, 1e-4, 0.1)
-        check_range(owner, "tendon_stiffness_n_per_m", self.tendon_stiffness_n_per_m, 1.0, 1e9)
-        check_range(owner, "rest_stress_mpa", self.rest_stress_mpa, 0.0, 600.0)
-        check_range(owner, "limit_stress_mpa", self.limit_stress_mpa, self.rest_stress_mpa, 600)
-        check_range(owner, "follow_ratio", self.follow_ratio, 0.01, 1.0)
-        check_range(
-            owner, "coupling_stiffness_nm_per_rad", self.coupling_stiffness_nm_per_rad, 0, 1
-        )
-        for name in ("abd_limit_rad", "mcp_limit_rad", "pip_limit_rad", "dip_limit_rad"):
-            check_range(owner, name, getattr(self, name), 1e-3, math.pi)
-        for joint in ("mcp", "pip", "dip"):
-            name = f"inertia_{joint}_kgm2"
-            check_range(owner, name, getattr(self, name), 1e-12, 1.0)
-            name = f"damping_{joint}_nms_per_rad"
-            check_range(owner, name, getattr(self, name), 0.0, 10.0)
-        check_range(owner, "mech_substeps", self.mech_substeps, 1, 1000)
-        if any(a.endswith(".distal") for a in self.actuators):
-            own = self.distal_stiffness_nm_per_rad - self.coupling_stiffness_nm_per_rad * (
-                1.0 - self.follow_ratio
-            )
-            if own <= 0.0:
-                raise UserError(
-                    f"{owner}: coupling_stiffness_nm_per_rad="
-                    f"{self.coupling_stiffness_nm_per_rad!r} is too stiff for the return "
-                    f"spring ({self.distal_stiffness_nm_per_rad:.3g} N m/rad) at "
-                    f"follow_ratio={self.follow_ratio!r}"
-                )
-
-    @property
-    def preload_nm(self) -> float:
-        """Return-spring torque at the rest pose, σ_rest A r (N m)."""
-        return self.rest_stress_mpa * 1e6 * self.wire.area_m2 * self.moment_arm_m
-
-    def _spring_rate(self, limit_rad: float) -> float:
-        span = (self.limit_stress_mpa - self.rest_stress_mpa) * 1e6 * self.wire.area_m2
-        return span * self.moment_arm_m / limit_rad
-
-    @property
-    def mcp_stiffness_nm_per_rad(self) -> float:
-        """Return-spring rate of a pulled knuckle (N m/rad)."""
-        return self._spring_rate(self.mcp_limit_rad)
-
-    @property
-    def distal_stiffness_nm_per_rad(self) -> float:
-        """Static return rate of a pulled distal knuckle, coupling included (N m/rad)."""
-        return self._spring_rate(self.dip_limit_rad)
-
-    def limits_rad(self) -> FloatArray:
-        """Lower and upper limit of each of the 20 joints (rad), shape (20, 2)."""
-        per_joint = {
-            "abd": (-self.abd_limit_rad, self.abd_limit_rad),
-            "mcp": (0.0, self.mcp_limit_rad),
-            "pip": (0.0, self.pip_limit_rad),
-            "dip": (0.0, self.dip_limit_rad),
-        }
-        return np.array([per_joint[name.split(".")[1]] for name in JOINT_NAMES])
-
-
-class TendonConstants(NamedTuple):
-    """Constants of the hand's tendons and joints read by the kernel (plain numbers)."""
-
-    n_act: int  # actuators (the first n_act dynamic joints are the pulled ones)
-    substeps: int  # mechanical sub-steps per thermal step
-    dt_mech: float  # mechanical step (s)
-    length_m: float  # cold wire length L_M (m)
-    eps: float  # usable recovery strain ε_L (-)
-    e_m: float  # martensite modulus (Pa)
-    e_a: float  # austenite modulus (Pa)
-    area: float  # wire cross-section (m²)
-    stress_per_n: float  # 1e-6 / area: tension (N) to stress (MPa)
-    tendon_compliance: float  # 1/k_t (m/N)
-    rest_extension: float  # spring extension at rest (m)
-    arm: float  # moment arm r (m)
-    coupling: float  # distal-middle rubber k_c (N m/rad)
-
-
-@njit(cache=True)
-def tendon_tension(xi: float, pulled_rad: float, c: TendonConstants) -> float:
-    """Tendon tension (N) from a wire's martensite fraction and its pulled angle (module
-    notes: F = max(0, e)/c(ξ))."""
-    natural = c.length_m * (1.0 - c.eps * (1.0 - xi))
-    modulus = c.e_a + (c.e_m - c.e_a) * xi
-    compliance = natural / (modulus * c.area) + c.tendon_compliance
-    extension = c.rest_extension + (c.length_m - natural) - c.arm * pulled_rad
-    return max(extension, 0.0) / compliance
-
-
-@njit(cache=True)
-def _valid_drive(duty: FloatArray, ambient_c: FloatArray) -> bool:
-    """Every duty in [0, 1] and every ambient in [-100, 1000] C (NaN fails), as
-    ``sma_wire.check_duty`` / ``check_temperature`` demand."""
-    for b in range(duty.shape[0]):
-        for a in range(duty.shape[1]):
-            if not (0.0 <= duty[b, a] <= 1.0 and -100.0 <= ambient_c[b, a] <= 1000.0):
-                return False
-    return True
-
-
-@njit(cache=True)
-def _advance_kernel(
-    n_steps: int,
-    duty: FloatArray,
-    ambient_c: FloatArray,
-    wire: FloatArray,
-    theta: FloatArray,
-    omega: FloatArray,
-    tension: FloatArray,
-    time_s: FloatArray,
-    joints: FloatArray,
-    pair_pulled: NDArray[np.int64],
-    c: TendonConstants,
-    k: WireConstants,
-) -> bool:
-    """``n_steps`` thermal steps of every hand, in place. ``duty``, ``ambient_c``,
-    ``tension``: (batch, n_act); ``wire``: the wire state matrix (rows
-    ``sma_wire.STATE_ROWS``, batch·n_act columns); ``theta``, ``omega``: (batch,
-    n_dyn); ``joints`` rows: stiffness diagonal, preload, inertia, damping divisor, lower
-    and upper limit (6, n_dyn). Returns False, changing nothing, if a duty or an ambient is
-    out of range (``_valid_drive``)."""
-    if not _valid_drive(duty, ambient_c):
-        return False
-    batch, n_dyn = theta.shape
-    n_act = c.n_act
-    torque = np.empty(n_dyn)
-    for _ in range(n_steps):
-        for b in range(batch):
-            # 1. wires: heat balance and phase change under last step's tendon stress
-            for a in range(n_act):
-                i = b * n_act + a
-                wire_update(wire, i, duty[b, a], ambient_c[b, a], tension[b, a] * c.stress_per_n, k)
-            for _sub in range(c.substeps):
-                # 2. tendon tension from the wire's natural length and the joint angle
-                for a in range(n_act):
-                    tension[b, a] = tendon_tension(wire[1, b * n_act + a], theta[b, a], c)
-                # 3. torques: tendon, preloaded return rubber, distal-middle coupling rubber
-                for j in range(n_dyn):
-                    torque[j] = -theta[b, j] * joints[0, j] - joints[1, j]
-                for a in range(n_act):
-                    torque[a] += c.arm * tension[b, a]
-                for f in range(pair_pulled.size):
-                    dip = pair_pulled[f]
-                    pulled_dip = theta[b, dip]
-                    torque[dip] += c.coupling * theta[b, n_act + f]
-                    torque[n_act + f] += c.coupling * pulled_dip
-                # 4. semi-implicit Euler, damping implicit; hard inelastic stops at the limits
-                for j in range(n_dyn):
-                    w = (omega[b, j] + c.dt_mech * torque[j] / joints[2, j]) / joints[3, j]
-                    t_new = theta[b, j] + c.dt_mech * w
-                    clipped = min(max(t_new, joints[4, j]), joints[5, j])
-                    omega[b, j] = w * (1.0 if clipped == t_new else 0.0)
-                    theta[b, j] = clipped
-            time_s[b] = time_s[b] + k.dt
-    return True
 
 
 def _field(
@@ -324,7 +70,8 @@ def _field(
 
 
 class SMAHand:
-    """``batch`` SMA hands stepped together (float64; the 1 kHz loop is ``_advance_kernel``).
+    """``batch`` SMA hands stepped together (float64; the 1 kHz loop is
+    ``hand_kernels.advance_kernel``).
 
     State: the wires (an ``SMAWireBank`` of shape (batch, n_actuators)), the angle and
     velocity of every dynamic joint (the pulled joints, then the middle knuckles dragged by
@@ -528,9 +275,9 @@ class SMAHand:
         pulled angles (rad), (batch, n_actuators).
 
         Each step: 1. the wires' heat balance and phase change under the last step's tendon
-        stress (``sma_wire.wire_step``), then ``mech_substeps`` times 2. the tendon tension,
+        stress (``wire_kernels.wire_step``), then ``mech_substeps`` times 2. the tendon tension,
         3. the torques of tendon, return rubber and coupling rubber, 4. semi-implicit Euler
-        with implicit damping and hard stops (``_advance_kernel``, compiled by numba).
+        with implicit damping and hard stops (``hand_kernels.advance_kernel``, compiled by numba).
         """
         if not (isinstance(n_steps, int | np.integer) and n_steps >= 1):
             raise UserError(f"n_steps={n_steps!r} must be an integer of at least 1")
@@ -545,7 +292,7 @@ class SMAHand:
         wire = self.wires.state.copy()  # arrays handed out before keep their values
         theta, omega = self.angle_rad.copy(), self.velocity_rad_s.copy()
         tension, time_s = self.tension_n.copy(), self.time_s.copy()
-        valid = _advance_kernel(
+        valid = advance_kernel(
             n_steps,
             duty_arr,
             amb,

@@ -38,89 +38,33 @@ picture and per joint, and the control ticks that ran on a held value).
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from typing import Any
 
 import numpy as np
 
-from neuromanip.config import check_range, knob, with_overrides
-from neuromanip.control.pwm import (
-    NOISY_SENSOR,
-    PWMConfig,
-    PWMController,
-    Segment,
-    run_control,
-    staircase,
-)
-from neuromanip.errors import UserError
+from neuromanip.config import with_overrides
+from neuromanip.control.pwm.config import NOISY_SENSOR, PWMConfig
+from neuromanip.control.pwm.controller import PWMController
+from neuromanip.control.pwm.loop import Segment, run_control, staircase
 from neuromanip.sim.sma.hand import HandConfig, SMAHand
+from neuromanip.studies.camera.claims import DESIRED_DEG
+from neuromanip.studies.camera.config import PROTOCOLS, SOURCES, ClosedLoopConfig
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure
 
-DESIRED_DEG: tuple[int, ...] = tuple(range(10, 100, 10))  # seed, Fig. 11
-SOURCES: tuple[str, ...] = (
-    "truth",
-    "noisy_truth",
-    "camera",
-    "truth_tolerant",
-    "noisy_truth_tolerant",
-    "camera_tolerant",
-)
 TOLERANT = "_tolerant"  # a source measured with the controller's NOISY_SENSOR settings
-COLOURS = ("tab:blue", "tab:orange", "tab:red", "tab:cyan", "tab:olive", "tab:purple")  # per source
-PROTOCOLS: tuple[str, ...] = ("all_fingers", "one_finger")
 
-
-@dataclasses.dataclass(frozen=True)
-class ClosedLoopConfig:
-    """Scale of the closed-loop experiment."""
-
-    hands: int = knob(10, "hands measured side by side per source: the seed's 10 trials")
-    train_hands: int = knob(2, "hands trained side by side (simulator angles)")
-    train_trials: int = knob(10, "training staircases before the measurement")
-    ambient_c: float = knob(20.0, "ambient temperature (C)")
-    step_s: float = knob(4.0, "time each desired angle is held (s), as studies.sma")
-    rest_s: float = knob(8.0, "rest (wires off) before the staircase (s), as studies.sma")
-    camera_rate_hz: float = knob(
-        50.0,
-        "camera frames per second: PAL video, 50 fields/s (a 160 x 120 picture fits in one "
-        "field), the controller's 50 Hz period",
-    )
-    band_deg: float = knob(1.0, "the goal band (deg): within +-1 deg")
-    noise_deg: float = knob(
-        0.2,
-        "noisy_truth source: the simulator's angles plus Gaussian noise of this standard "
-        "deviation (deg) at every tick; 0.2 ~ the camera's median angle error (0.19 deg)",
-    )
-    protocols: tuple[str, ...] = knob(
-        PROTOCOLS,
-        "staircases measured: all_fingers (every actuator, as studies.sma), one_finger "
-        "(hand b moves finger b mod 4 only)",
-    )
-    sources: tuple[str, ...] = knob(
-        SOURCES, f"where the controller's angles come from, any of {', '.join(SOURCES)}"
-    )
-    seed: int = knob(0, "seed of the controller's networks and of the camera noise")
-
-    def __post_init__(self) -> None:
-        owner = "ClosedLoopConfig"
-        check_range(owner, "hands", self.hands, 1, 1000)
-        check_range(owner, "train_hands", self.train_hands, 1, 1000)
-        check_range(owner, "train_trials", self.train_trials, 0, 1000)
-        check_range(owner, "ambient_c", self.ambient_c, -40.0, 60.0)
-        check_range(owner, "step_s", self.step_s, 0.1, 600.0)
-        check_range(owner, "rest_s", self.rest_s, 0.0, 600.0)
-        check_range(owner, "camera_rate_hz", self.camera_rate_hz, 0.1, 1000.0)
-        check_range(owner, "band_deg", self.band_deg, 0.0, 90.0)
-        check_range(owner, "noise_deg", self.noise_deg, 0.0, 45.0)
-        for name in self.sources:
-            if name not in SOURCES:
-                raise UserError(f"{owner}: unknown source {name!r}; valid: {', '.join(SOURCES)}")
-        for name in self.protocols:
-            if name not in PROTOCOLS:
-                raise UserError(
-                    f"{owner}: unknown protocol {name!r}; valid: {', '.join(PROTOCOLS)}"
-                )
+__all__ = [
+    "DESIRED_DEG",
+    "PROTOCOLS",
+    "SOURCES",
+    "ClosedLoopConfig",
+    "fig11_rows",
+    "flat_results",
+    "moving_mask",
+    "protocol_segments",
+    "run_closed_loop",
+]
 
 
 def _controller(pwm: PWMConfig, batch: int, hand: SMAHand) -> PWMController:
@@ -298,41 +242,40 @@ def _measure(
     return result
 
 
-def closed_loop_figure(
-    loop: dict[str, Any], paper: tuple[tuple[int, int, int], ...], stem: Any
-) -> None:
-    """Fig. 11 both ways, one panel per protocol: min-max of the measured angle per desired
-    angle, simulator's and camera's angles, next to the seed's."""
-    import matplotlib.pyplot as plt
-
-    from neuromanip.figures import save_figure
-
-    protocols = [p for p in PROTOCOLS if p in loop]
-    fig, axes = plt.subplots(
-        1, len(protocols), figsize=(5.2 * len(protocols), 4.0), squeeze=False,
-        constrained_layout=True,
-    )  # fmt: skip
-    for ax, protocol in zip(axes[0], protocols, strict=True):
+def flat_results(loop: dict[str, Any], noise_deg: float) -> dict[str, Any]:
+    """``run_closed_loop``'s numbers as the study's flat ``closed_loop_*`` results: per
+    protocol (all fingers without infix, one finger as ``one_finger_``) and source the
+    worst |error|, the fraction within the band and the Fig. 11 table; the camera's
+    missing and held rates; the loop's scale."""
+    flat: dict[str, Any] = {}
+    for protocol in PROTOCOLS:
+        if protocol not in loop:
+            continue
+        tag = "" if protocol == "all_fingers" else f"{protocol}_"
         runs = loop[protocol]
-        series = [("paper", [(lo, hi) for _, lo, hi in paper], "0.5")]
-        for source, colour in zip(SOURCES, COLOURS, strict=True):
+        for source in SOURCES:
             if source in runs:
-                ranges = [(r["min_deg"], r["max_deg"]) for r in runs[source]["table"]]
-                series.append((source, ranges, colour))
-        width = 9.0 / (len(series) + 1)
-        for k, (name, ranges, colour) in enumerate(series):
-            for desired, (lo, hi) in zip(DESIRED_DEG, ranges, strict=True):
-                x = desired + (k - (len(series) - 1) / 2) * width
-                ax.plot([x, x], [lo, hi], color=colour, lw=3, solid_capstyle="butt",
-                        label=name if desired == DESIRED_DEG[0] else None)  # fmt: skip
-        ax.plot([5, 95], [5, 95], color="k", lw=0.6, ls="--")
-        ax.set_xlabel("desired angle (deg)")
-        ax.set_ylabel("measured angle, min to max (deg)")
-        worst = ", ".join(
-            f"{s.replace('_', ' ')} {runs[s]['max_abs_error_deg']:.1f}"
-            for s in SOURCES
-            if s in runs
-        )
-        ax.set_title(f"{protocol.replace('_', ' ')}: max |error| (deg)\n{worst}", fontsize=8)
-        ax.legend(fontsize=8)
-    save_figure(fig, stem)
+                run = runs[source]
+                flat[f"closed_loop_{tag}max_error_deg_{source}"] = run["max_abs_error_deg"]
+                flat[f"closed_loop_{tag}within_band_rate_{source}"] = run["within_band_rate"]
+                flat[f"closed_loop_{tag}table_{source}"] = run["table"]
+        # the same for every source (the protocol's moving actuators)
+        if runs:
+            first = next(iter(runs.values()))
+            flat[f"closed_loop_{tag}measurements_per_step"] = first["measurements_per_step"]
+        camera = runs.get("camera")
+        if camera is not None:
+            for key in (
+                "missing_rate",
+                "held_tick_rate",
+                "held_tick_rate_moving",
+                "missing_rate_by_actuator",
+            ):
+                flat[f"closed_loop_{tag}{key}"] = camera[key]
+    return {
+        **flat,
+        "closed_loop_noise_deg": noise_deg,
+        "closed_loop_hands": loop["hands"],
+        "closed_loop_joints": loop["joints"],
+        "closed_loop_camera_rate_hz": loop["camera_rate_hz"],
+    }

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from neuromanip.figures import save_figure
+from neuromanip.studies.project.config import REUSE_CONDITIONS as CONDITIONS
 
 _METRICS = (("normalized_error", "Ē"), ("saturation", "S"), ("coverage", "C"))
 
@@ -177,8 +178,6 @@ def layer_projections(results: dict[str, Any], stem: Path) -> list[Path]:
 
 def reuse(results: dict[str, Any], folder: Path) -> list[Path]:
     """Episodes to validate per reuse condition, and CKA vs P over layer pairs."""
-    from neuromanip.studies.project.reuse import CONDITIONS
-
     plt = _plt()
     data = results.get("reuse") or {}
     paths: list[Path] = []
@@ -227,7 +226,6 @@ def _reuse_curves(data: dict[str, Any], stem: Path) -> list[Path]:
     """Fraction of runs validated (the empirical Kaplan-Meier curve; every censoring is at
     the budget) and mean validation successes against training episodes, per condition."""
     from neuromanip.rl.validation import required_successes
-    from neuromanip.studies.project.reuse import CONDITIONS
 
     plt = _plt()
     episodes = np.asarray(data["curve_curve_episodes"], dtype=np.float64)

@@ -11,27 +11,24 @@ start from layers of a pruned network trained on the ``reuse_source_joints`` arm
 * Donor: the first pruned network of the source arm that passed validation after its
   last reduction step (else the first). Every condition uses its hidden
   widths, so only the initial values differ. The output layer (3n outputs) is always
-  freshly initialised. The first hidden layer's inputs differ between arms (Eq. 1 has
-  2n + 2 entries); its weights are carried over as the *naive* input transform (the
-  balanced one is not linear): rows of joints both arms have and of the goal are copied,
-  a source joint the target lacks sits at angle 0, so its cos row (cos 0 = 1) is added
-  to the bias and its sin row dropped. Then the transplanted layer computes exactly what
-  the source layer computes on naive-transformed inputs (``tests/test_project_study.py``).
+  freshly initialised; the first hidden layer is carried over as the naive input
+  transform (:mod:`neuromanip.studies.project.transplant`).
 * Seeds: seed s gives every condition the same Xavier draw of the layers not
   transplanted; the ensemble members' exploration and arms differ (member seeds).
 * Training: one ``ReachTraining`` ensemble of conditions × seeds networks, default DQN
   settings (the same exploration schedule as from scratch), until each passes the
   validation test or ``reuse_budget_episodes`` are spent. A network that never passes
   counts as the budget (a lower bound) and is reported as censored.
-* Statistics: per condition the mean episodes-to-validate with a 95 % t interval; the
-  difference to scratch with a Welch t interval and a percentile bootstrap interval
-  (10,000 resamples, seeded). Every censored run is censored at the same budget τ, so
-  this mean of min(T, τ) is the restricted mean time to validation at τ, i.e. the area
-  under the Kaplan–Meier curve (no other estimator of it is needed); it is a lower bound
-  of the unrestricted mean. Beside it: the fraction validated by the budget with its
-  Clopper–Pearson interval, and the log-rank test against scratch
-  (``scipy.stats.logrank`` on right-censored data), which uses the order of the passes
-  and does not pretend a censored run passed at the budget.
+* Statistics (:mod:`neuromanip.studies.project.reuse_stats`): per condition the mean
+  episodes-to-validate with a 95 % t interval; the difference to scratch with a Welch t
+  interval and a percentile bootstrap interval (10,000 resamples, seeded). Every
+  censored run is censored at the same budget τ, so this mean of min(T, τ) is the
+  restricted mean time to validation at τ, i.e. the area under the Kaplan–Meier curve
+  (no other estimator of it is needed); it is a lower bound of the unrestricted mean.
+  Beside it: the fraction validated by the budget with its Clopper–Pearson interval, and
+  the log-rank test against scratch (``scipy.stats.logrank`` on right-censored data),
+  which uses the order of the passes and does not pretend a censored run passed at the
+  budget.
 
 Linear CKA of the same layer pairs (mean over the source → target mappings) is compared
 with the projection metrics by Spearman rank correlation over all 36 layer pairs and
@@ -41,10 +38,9 @@ over the 6 corresponding pairs.
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch
@@ -52,142 +48,19 @@ from scipy import stats
 
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.rl.dqn import DQNConfig
-from neuromanip.studies.prune.study import derived_seed
+from neuromanip.rl.validation import required_successes
+from neuromanip.runs import read_jsonl
+from neuromanip.studies.project.config import REUSE_CONDITIONS, ProjectConfig
+from neuromanip.studies.project.mapping import mapping_record, target_inputs
+from neuromanip.studies.project.networks import ArmNetworks, revalidated_ids
+from neuromanip.studies.project.reuse_stats import bootstrap, logrank_p, t_interval, welch
+from neuromanip.studies.project.summary import cka_agreement, summarise_cell
+from neuromanip.studies.project.transplant import choose_layers, transplant
+from neuromanip.studies.prune.seeds import derived_seed
 from neuromanip.studies.reach.training import ReachTraining
 
-if TYPE_CHECKING:
-    from neuromanip.studies.project.study import ArmNetworks, ProjectConfig
-
-CONDITIONS = ("scratch", "best", "worst", "all")
+CONDITIONS = REUSE_CONDITIONS
 _REUSE_INIT, _REUSE_TRAIN, _BOOTSTRAP = 21, 22, 23
-
-
-def transplant_first_layer(
-    weight: torch.Tensor, bias: torch.Tensor, source_joints: int, target_joints: int
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """Input-layer weights (2 n_s + 2, w) and bias (1, w) of a source network as weights
-    (2 n_t + 2, w) and bias for a target arm, equal to the naive input transform.
-
-    Eq. 1 layout [sin θ1, cos θ1, …, sin θn, cos θn, x*, y*]; joints 1 … min(n_s, n_t) and
-    the goal are copied, source joints beyond the target's are at angle 0 (their cos row
-    joins the bias), target joints beyond the source's get zero weights.
-    """
-    common = min(source_joints, target_joints)
-    out = torch.zeros(2 * target_joints + 2, weight.shape[1], dtype=weight.dtype)
-    out[: 2 * common] = weight[: 2 * common]
-    out[-2:] = weight[-2:]
-    new_bias = bias.clone()
-    for k in range(target_joints, source_joints):
-        new_bias = new_bias + weight[2 * k + 1]
-    return out, new_bias
-
-
-def transplant(
-    donor: MLPEnsemble,
-    base: dict[str, torch.Tensor],
-    layers: list[int],
-    source_joints: int,
-    target_joints: int,
-) -> dict[str, torch.Tensor]:
-    """One-member state ``base`` with hidden layers ``layers`` (0-based) taken from
-    ``donor``: layer h's incoming weights ``weight{h}`` and ``bias{h}``."""
-    state = {k: v.clone() for k, v in base.items()}
-    for h in layers:
-        w, b = donor.weight(h)[0].detach(), donor.bias(h)[0].detach()
-        if h == 0:
-            w, b = transplant_first_layer(w, b, source_joints, target_joints)
-        if tuple(state[f"weight{h}"].shape[1:]) != tuple(w.shape):
-            raise ValueError(f"layer {h}: donor shape {tuple(w.shape)} does not fit")
-        state[f"weight{h}"][0] = w
-        state[f"bias{h}"][0] = b
-    return state
-
-
-def choose_layers(layer_projection: list[list[float | None]]) -> tuple[int, int]:
-    """(best, worst) 0-based hidden layers by the diagonal of the mean 𝒫."""
-    P = np.asarray(layer_projection, dtype=np.float64)
-    diag = np.nan_to_num(np.diag(P), nan=-np.inf)
-    best = int(np.argmax(diag))
-    worst = int(np.argmin(np.where(np.isfinite(diag), diag, np.inf)))
-    return best, worst
-
-
-def _t_interval(values: np.ndarray) -> tuple[float | None, float | None]:
-    if values.size < 2:
-        return None, None
-    half = stats.t.ppf(0.975, values.size - 1) * values.std(ddof=1) / math.sqrt(values.size)
-    return float(values.mean() - half), float(values.mean() + half)
-
-
-def _welch(x: np.ndarray, y: np.ndarray) -> tuple[float | None, float | None, float | None]:
-    """Mean difference x − y with its Welch 95 % interval and two-sided p value."""
-    if x.size < 2 or y.size < 2:
-        return None, None, None
-    vx, vy = x.var(ddof=1) / x.size, y.var(ddof=1) / y.size
-    se = math.sqrt(vx + vy)
-    diff = float(x.mean() - y.mean())
-    if se == 0.0:
-        return diff, diff, None
-    dof = (vx + vy) ** 2 / (vx**2 / (x.size - 1) + vy**2 / (y.size - 1))
-    half = float(stats.t.ppf(0.975, dof) * se)
-    p = float(2.0 * stats.t.sf(abs(diff) / se, dof))
-    return diff - half, diff + half, p
-
-
-def _bootstrap(x: np.ndarray, y: np.ndarray, seed: int) -> tuple[float | None, float | None]:
-    if x.size < 2 or y.size < 2:
-        return None, None
-    rng = np.random.default_rng(seed)
-    diffs = rng.choice(x, size=(10_000, x.size)).mean(axis=1) - rng.choice(
-        y, size=(10_000, y.size)
-    ).mean(axis=1)
-    lo, hi = np.percentile(diffs, [2.5, 97.5])
-    return float(lo), float(hi)
-
-
-def censored_episodes(raw: list[int | None], budget_episodes: int) -> stats.CensoredData:
-    """Episodes-to-validate as right-censored data: None (never passed) is censored at
-    the budget shared by every run."""
-    passed = [float(e) for e in raw if e is not None]
-    return stats.CensoredData(
-        uncensored=passed, right=[float(budget_episodes)] * (len(raw) - len(passed))
-    )
-
-
-def logrank_p(x: list[int | None], y: list[int | None], budget_episodes: int) -> float | None:
-    """Two-sided log-rank p value of two conditions' episodes-to-validate (None: censored
-    at the budget); None when no run of either passed (the test is then undefined)."""
-    if all(e is None for e in [*x, *y]):
-        return None
-    data = (censored_episodes(v, budget_episodes) for v in (x, y))
-    return float(stats.logrank(*data).pvalue)
-
-
-def _spearman(x: np.ndarray, y: np.ndarray) -> dict[str, float | int | None]:
-    keep = np.isfinite(x) & np.isfinite(y)
-    if keep.sum() < 3:
-        return {"rho": None, "p": None, "n": int(keep.sum())}
-    res = stats.spearmanr(x[keep], y[keep])
-    return {"rho": float(res.statistic), "p": float(res.pvalue), "n": int(keep.sum())}
-
-
-def cka_agreement(cell: Mapping[str, Any]) -> dict[str, Any]:
-    """Spearman rank correlation of mean CKA with 𝒫 and with −Ē over the layer pairs."""
-    out: dict[str, Any] = {}
-    if cell.get("layer_cka") is None or cell.get("layer_projection") is None:
-        return out
-    cka = np.asarray(cell["layer_cka"], dtype=np.float64)
-    proj = np.asarray(cell["layer_projection"], dtype=np.float64)
-    out["cka_vs_projection_all_pairs"] = _spearman(cka.ravel(), proj.ravel())
-    out["cka_vs_projection_diagonal"] = _spearman(np.diag(cka), np.diag(proj))
-    if cell.get("layer_error") is not None:
-        err = np.asarray(cell["layer_error"], dtype=np.float64)
-        out["cka_vs_layer_error_all_pairs"] = _spearman(cka.ravel(), -err.ravel())
-        out["cka_vs_layer_error_diagonal"] = _spearman(np.diag(cka), -np.diag(err))
-        out["projection_vs_layer_error_all_pairs"] = _spearman(proj.ravel(), -err.ravel())
-    out["cka_diagonal"] = np.diag(cka).tolist()
-    out["projection_diagonal"] = np.diag(proj).tolist()
-    return out
 
 
 def run_reuse(
@@ -198,8 +71,6 @@ def run_reuse(
     log: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
     """The reuse experiment (module docstring); its run folder is ``out/reuse``."""
-    from neuromanip.studies.project.study import mapping_record, summarise_cell, target_inputs
-
     say = log or (lambda _line: None)
     n_s, n_t = config.reuse_source_joints, config.reuse_target_joints
     source, target = arms[n_s], arms[n_t]
@@ -267,8 +138,6 @@ def run_reuse(
 def _donor_index(source: ArmNetworks) -> int:
     """The first source network that passed validation after its last reduction step
     (the first network if none did)."""
-    from neuromanip.studies.project.study import revalidated_ids
-
     passed = revalidated_ids(source.prune_results)
     return next((k for k, m in enumerate(source.ids) if m in passed), 0)
 
@@ -302,7 +171,7 @@ def _summary(
         raw = episodes[c * seeds : (c + 1) * seeds]
         arr = np.asarray([budget if e is None else e for e in raw], dtype=np.float64)
         values[condition] = arr
-        lo, hi = _t_interval(arr)
+        lo, hi = t_interval(arr)
         result[f"{condition}_episodes"] = [None if e is None else int(e) for e in raw]
         result[f"{condition}_censored"] = int(sum(e is None for e in raw))
         passed = len(raw) - result[f"{condition}_censored"]
@@ -314,8 +183,8 @@ def _summary(
         result[f"{condition}_episodes_ci95_low"] = lo
         result[f"{condition}_episodes_ci95_high"] = hi
     for condition in CONDITIONS[1:]:
-        lo, hi, p = _welch(values[condition], values["scratch"])
-        b_lo, b_hi = _bootstrap(
+        lo, hi, p = welch(values[condition], values["scratch"])
+        b_lo, b_hi = bootstrap(
             values[condition], values["scratch"], derived_seed(config.seed, _BOOTSTRAP, 0)
         )
         result[f"{condition}_minus_scratch_mean"] = float(
@@ -354,8 +223,6 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
     Per condition: networks validated, episodes to validate (None: not yet), and the mean
     validation successes (of 300) at the last validation, with its 95 % t interval.
     """
-    from neuromanip.runs import read_jsonl
-
     lines = [
         r
         for r in read_jsonl(out / "reuse" / "train" / "metrics.jsonl")
@@ -366,8 +233,6 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
     seeds = config.reuse_seeds
     table = np.array([r["validation_successes"] for r in lines], dtype=np.float64)
     episodes = np.array([r["episodes"] for r in lines])
-    from neuromanip.rl.validation import required_successes
-
     passed = table >= required_successes()
     result: dict[str, Any] = {"validations": len(lines), "episodes_so_far": int(episodes[-1])}
     for c, condition in enumerate(CONDITIONS):
@@ -376,7 +241,7 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
             int(episodes[np.argmax(passed[:, k])]) if passed[:, k].any() else None for k in cols
         ]
         last = table[-1, c * seeds : (c + 1) * seeds]
-        lo, hi = _t_interval(last)
+        lo, hi = t_interval(last)
         result[f"{condition}_validated"] = int(sum(e is not None for e in first))
         result[f"{condition}_episodes_to_validate"] = first
         result[f"{condition}_last_successes_mean"] = float(last.mean())
@@ -398,11 +263,11 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
         )
     scratch = table[-1, :seeds]
     for c, condition in enumerate(CONDITIONS[1:], start=1):
-        lo, hi, p = _welch(table[-1, c * seeds : (c + 1) * seeds], scratch)
+        lo, hi, p = welch(table[-1, c * seeds : (c + 1) * seeds], scratch)
         result[f"{condition}_minus_scratch_last_successes_welch_ci95"] = [lo, hi]
         result[f"{condition}_minus_scratch_last_successes_welch_p"] = p
         auc = table[:, c * seeds : (c + 1) * seeds].mean(axis=0)
-        lo, hi, p = _welch(auc, table[:, :seeds].mean(axis=0))
+        lo, hi, p = welch(auc, table[:, :seeds].mean(axis=0))
         result[f"{condition}_minus_scratch_mean_successes_welch_ci95"] = [lo, hi]
         result[f"{condition}_minus_scratch_mean_successes_welch_p"] = p
     return result

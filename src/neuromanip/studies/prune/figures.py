@@ -78,7 +78,7 @@ def dendrograms(analysis: dict[str, Any], stem: Path) -> list[Path]:
     from matplotlib.ticker import MaxNLocator
     from scipy.cluster.hierarchy import dendrogram
 
-    from neuromanip.analysis import segment_tree
+    from neuromanip.analysis.clustering import segment_tree
 
     plt = _plt()
     kinds: dict[str, Any] = analysis["kinds"]
@@ -204,3 +204,13 @@ def reduction_steps(results: dict[str, Any], stem: Path) -> list[Path]:
         f"width {results['width']} (seed Fig. 4B)"
     )
     return save_figure(fig, stem)
+
+
+def draw_all(analysis: dict[str, Any], results: dict[str, Any], folder: Path) -> list[Path]:
+    """Figures 2, 3, 4B and (with a sweep) 4A of a finished study into ``folder``."""
+    paths = distance_densities(analysis, folder / "fig2_distance_densities")
+    paths += dendrograms(analysis, folder / "fig3_cluster_dendrograms")
+    paths += reduction_steps(results, folder / "fig4b_reduction_steps")
+    if results["sweep"]:
+        paths += tau_sweep(results, folder / "fig4a_tau_sweep")
+    return paths

@@ -24,21 +24,19 @@ import numpy as np
 import torch
 
 from neuromanip.errors import UserError
-from neuromanip.figures import new_figure, save_figure
 from neuromanip.rl.dqn import DQNConfig, EnsembleDQN
 from neuromanip.rl.policy import save_policy
 from neuromanip.rl.validation import VALIDATION_EPISODES, required_successes
+from neuromanip.run_folder import RunFolder
 from neuromanip.runs import (
-    append_jsonl,
-    atomic_write_json,
     load_checkpoint,
-    open_run_folder,
     read_jsonl,
     save_checkpoint,
     to_jsonable,
     truncate_jsonl,
 )
 from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.studies.reach.figures import learning_curve
 
 CHECKPOINT_KIND = "dqn-ensemble"
 
@@ -67,7 +65,10 @@ class ReachTraining:
         checkpoint_every_s: float = 30.0,
         transfer_episodes: int = 100,
         initial_state: dict[str, torch.Tensor] | None = None,
+        force: bool = False,
     ) -> None:
+        """``resume`` continues the run in ``out_dir`` (same configuration) from its last
+        checkpoint; ``force`` starts a finished or unfinished run there afresh."""
         self.arm = arm
         self.dqn = dqn
         self.out = Path(out_dir)
@@ -77,7 +78,9 @@ class ReachTraining:
         self.records = [MemberRecord() for _ in range(dqn.networks)]
         self.passed_states: dict[int, dict[str, torch.Tensor]] = {}
         self.wall_before_s = 0.0
-        self._prepare(resume)
+        self.folder = RunFolder(self.out, self.config_json, resume=resume, force=force)
+        if self.folder.resumed and self.checkpoint_path.exists():
+            self._load_checkpoint()
 
     # -- run folder -----------------------------------------------------------------------
     @property
@@ -89,11 +92,6 @@ class ReachTraining:
     def checkpoint_path(self) -> Path:
         """Path of the training checkpoint."""
         return self.out / "checkpoint.safetensors"
-
-    def _prepare(self, resume: bool) -> None:
-        resumed = open_run_folder(self.out, self.config_json, resume=resume)
-        if resumed and self.checkpoint_path.exists():
-            self._load_checkpoint()
 
     def _load_checkpoint(self) -> None:
         tensors, meta = load_checkpoint(self.checkpoint_path, kind=CHECKPOINT_KIND)
@@ -157,7 +155,6 @@ class ReachTraining:
         torch.set_num_threads(self.dqn.torch_threads)
         start = time.perf_counter()
         last_checkpoint = start
-        metrics = self.out / "metrics.jsonl"
         while not self.done():
             stats = self.agent.run_round()
             record: dict[str, Any] = {
@@ -169,9 +166,7 @@ class ReachTraining:
             }
             if self.agent.rounds % self.dqn.validate_every == 0:
                 record["validation_successes"] = self._validate()
-            if not np.isfinite(record["loss"]):
-                record["loss"] = None
-            append_jsonl(metrics, record)
+            self.folder.metric(record)  # a NaN loss (no update yet) as null
             if progress is not None:
                 progress(self)
             now = time.perf_counter()
@@ -210,9 +205,16 @@ class ReachTraining:
             "gradient_steps": self.agent.updates,
         }
         results.update(self._transfer())
-        atomic_write_json(self.out / "results.json", results)
-        self._figure()
-        return results
+        written = self.folder.write_results(results)
+        learning_curve(
+            self.folder.metrics(),
+            self.folder.figures / "learning_curve",
+            n_joints=self.arm.n_joints,
+            width=self.dqn.width,
+            validation_episodes=VALIDATION_EPISODES,
+            required_successes=required_successes(),
+        )
+        return written
 
     def _transfer(self) -> dict[str, Any]:
         """Each network's greedy policy on the fast arm and on the MuJoCo arm, same goals."""
@@ -245,28 +247,6 @@ class ReachTraining:
             "fast_success_rate_mean": float(np.mean(fast)),
         }
 
-    def _figure(self) -> None:
-        lines = [r for r in read_jsonl(self.out / "metrics.jsonl") if "validation_successes" in r]
-        fig, ax = new_figure()
-        if lines:
-            episodes = [r["episodes"] for r in lines]
-            table = np.array([r["validation_successes"] for r in lines])
-            for m in range(table.shape[1]):
-                ax.plot(episodes, table[:, m] / VALIDATION_EPISODES, lw=1, alpha=0.7)
-        ax.axhline(
-            required_successes() / VALIDATION_EPISODES,
-            color="k",
-            ls="--",
-            lw=1,
-            label="pass: 279/300 (binomial test, accuracy > 0.9 at alpha = 0.05)",
-        )
-        ax.legend(loc="lower right", fontsize=8)
-        ax.set_xlabel("training episodes per network")
-        ax.set_ylabel("validation accuracy (300 episodes)")
-        ax.set_title(f"{self.arm.n_joints}-joint arm, width {self.dqn.width}")
-        ax.set_ylim(0, 1)
-        save_figure(fig, self.out / "figures" / "learning_curve")
-
 
 def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -> bool:
     """Copy a finished ``ReachTraining`` run (results.json, config.json, policies/) into
@@ -284,9 +264,9 @@ def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -
     wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
     if saved != wanted:
         return False
+    folder = RunFolder(target, wanted, resume=True)
     (target / "policies").mkdir(parents=True, exist_ok=True)
     for m in range(dqn.networks):
         shutil.copy2(source / "policies" / f"net{m}.safetensors", target / "policies")
-    shutil.copy2(source / "config.json", target / "config.json")
-    atomic_write_json(target / "results.json", json.loads((source / "results.json").read_text()))
+    folder.write_results(json.loads((source / "results.json").read_text()))
     return True

@@ -1,0 +1,52 @@
+"""Pruning by merging neurons (seed 001, §5), step by step: sample the current network's
+greedy episodes, prune each layer (Eq. 2 distances → average-linkage tree → τ
+segmentation → Eq. 4 merge, :func:`neuromanip.analysis.prune_member`), measure, retrain
+to validation, and repeat on the retrained network.
+
+Cluster threshold: the seed's §5 compares the Eq. 3 distance of a cluster (the mean over
+all pairs inside it) with d_τ = τ · (the maximum cluster distance), so ``criterion`` is
+``"eq3"`` by default; ``"linkage"`` (the UPGMA merge height) cuts deeper at the same τ.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from neuromanip.analysis.merge import prune_member
+from neuromanip.nets.mlp import MLPEnsemble
+from neuromanip.studies.prune.measure import sample
+from neuromanip.studies.prune.retrain import Build, Workspace
+from neuromanip.studies.prune.seeds import RETRAIN, SAMPLE, derived_seed
+
+
+def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int) -> Build:
+    """The reduction of ``net`` at threshold ``tau`` on its own sample episodes."""
+
+    def build() -> tuple[MLPEnsemble, dict[str, Any]]:
+        obs = sample(ws.arm, net, sample_seed, ws.prune.sample_episodes)
+        result = prune_member(net, 0, obs, tau, criterion=ws.prune.criterion)
+        silent = [int((z == 0).sum()) for z in result.maxima]
+        return result.net, {"tau": tau, "silent_neurons": silent}
+
+    return build
+
+
+def reduction_steps(
+    ws: Workspace, chosen: list[int], nets: list[MLPEnsemble]
+) -> tuple[list[list[dict[str, Any]]], dict[int, MLPEnsemble]]:
+    """``steps`` reductions at τ of every chosen network, each retrained before the next:
+    the job records per step and the network each ends with."""
+    per_step: list[list[dict[str, Any]]] = [[] for _ in range(ws.prune.steps)]
+    final: dict[int, MLPEnsemble] = {}
+    for m in chosen:
+        current = nets[m]
+        for k in range(ws.prune.steps):
+            ws.log(f"network {m}: reduction step {k + 1}/{ws.prune.steps}")
+            build = merge_builder(
+                ws, current, float(ws.prune.tau), derived_seed(ws.dqn.seed, m, SAMPLE, k)
+            )
+            retrain_seed = derived_seed(ws.dqn.seed, m, RETRAIN, k)
+            record, current = ws.job(f"net{m}_step{k}", m, current, build, retrain_seed)
+            per_step[k].append(record)
+        final[m] = current
+    return per_step, final

@@ -1,0 +1,64 @@
+"""The paper's side of reaching study I (seed 001, sections 3-5), once, as data: the
+title, the seed file, what the paper says of the trained networks, and the rows and
+captions of the report. Imports nothing heavy."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from neuromanip.claims import Claim, Figure, Row
+
+SEED_FILE = "001_c794cfec99105def.txt"
+TITLE = "Feldotto et al. 2022 — reaching study I: DQN to the validation test"
+#: Networks trained per setting in the paper.
+PAPER_NETWORKS = 20
+#: The validation test (rl.validation computes k = 279 of 300 from it).
+PAPER_PASS = "≥ 279/300"
+PAPER_PASS_LABEL = "pass: 279/300 (binomial test, accuracy > 0.9 at alpha = 0.05)"
+
+#: No fixed-key claims: the rows depend on the arms of the scale (``arm_rows``).
+CLAIMS: tuple[Claim, ...] = ()
+CAPTIONS: dict[str, str] = {
+    "learning_curve": "Validation accuracy during training, {n}-joint arm "
+    "({networks} network(s), width {width}).",
+}
+
+
+def arm_rows(n_joints: int, width: int, r: dict[str, Any]) -> list[Row]:
+    """The report rows of one arm's training results ``r``."""
+    passed = sum(r["validated"])
+    tests = [t for t in r["test_successes"] if t is not None]
+    rows = [
+        Row(
+            f"{n_joints}-joint arm, width {width}: networks passing validation ({PAPER_PASS})",
+            "all presented networks pass",
+            f"{passed}/{r['networks']} (validation {min(r['successes'])}/300, "
+            f"held-out {min(tests) if tests else '–'}/300)",
+            "meets" if passed == r["networks"] else "misses",
+        )
+    ]
+    if r["mean_episodes_to_validate"] is not None:
+        rows.append(
+            Row(
+                f"{n_joints}-joint arm: training duration (episodes to pass)",
+                "not stated as a number for this setting",
+                f"{r['mean_episodes_to_validate']:.0f} episodes, {r['wall_s']:.0f} s",
+            )
+        )
+    if "mujoco_success_rate_mean" in r:
+        rows.append(
+            Row(
+                f"{n_joints}-joint arm: policy transferred to the dynamic (MuJoCo) arm",
+                "exemplary behaviours transferred (qualitative)",
+                f"success {r['mujoco_success_rate_mean']:.2f} on MuJoCo vs "
+                f"{r['fast_success_rate_mean']:.2f} on the fast arm, same goals",
+            )
+        )
+    return rows
+
+
+def arm_figure(folder: Path, n_joints: int, width: int, r: dict[str, Any]) -> Figure:
+    """The learning curve of one arm's run folder, with its caption."""
+    caption = CAPTIONS["learning_curve"].format(n=n_joints, networks=r["networks"], width=width)
+    return Figure(folder / "figures" / "learning_curve.png", caption)
