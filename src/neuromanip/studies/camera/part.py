@@ -69,7 +69,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
-
 PART = StudyPart(
     name="camera",
     title="SMA hand seen by a 160 × 120 camera — red-marker joint angles, closed loop",

@@ -57,7 +57,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
-
 PART = StudyPart(
     name="project",
     title=TITLE,

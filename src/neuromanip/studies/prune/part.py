@@ -63,7 +63,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
-
 PART = StudyPart(
     name="prune",
     title=TITLE,

@@ -122,7 +122,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
-
 PART = StudyPart(
     name="reach",
     title=TITLE,

@@ -62,7 +62,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
-
 PART = StudyPart(
     name="sma",
     title="SMA-wire humanoid hand — PWM control by a generalised network, SVD reduction",
