@@ -11,7 +11,6 @@ measured on the CLI's start), hence these few lines.
 
 from __future__ import annotations
 
-import importlib.abc
 import importlib.machinery
 import importlib.util
 import sys
@@ -22,8 +21,10 @@ from typing import Any
 __all__ = ["after_import"]
 
 
-class _Finder(importlib.abc.MetaPathFinder):
-    """Finds nothing itself; wraps the real loader of one module to call hooks after it."""
+class _Finder:
+    """A ``sys.meta_path`` finder (duck-typed: ``importlib.abc`` alone costs 50 ms to
+    import) that finds nothing itself; it wraps the real loader of one module to call
+    the hook after it."""
 
     def __init__(self, name: str, hook: Callable[[ModuleType], None]) -> None:
         self.name = name

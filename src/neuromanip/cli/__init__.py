@@ -63,8 +63,12 @@ class LazyGroup(TyperGroup):
 
     def format_help(self, ctx: Any, formatter: Any) -> None:
         """The help page, listing the commands from ``COMMANDS`` (one-line stubs)."""
-        stubs = [TyperCommand(name=n, help=text) for n, (_, text) in COMMANDS.items()]
-        shadow = TyperGroup(name=self.name, help=self.help, commands=stubs)
+        stubs = [
+            TyperCommand(name=n, help=text, short_help=text) for n, (_, text) in COMMANDS.items()
+        ]
+        shadow = TyperGroup(
+            name=self.name, help=self.help, commands=stubs, rich_markup_mode=self.rich_markup_mode
+        )
         shadow.format_help(ctx, formatter)
 
 

@@ -21,7 +21,7 @@ from typing import Annotated, Any
 
 import typer
 
-from neuromanip.cli.common import SCALE_HELP, ScaleChoice
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice, command_app
 from neuromanip.config import doc_of
 from neuromanip.studies.camera.config import CONDITIONS, CameraStudyConfig
 
@@ -110,5 +110,5 @@ def _summary(results: dict[str, Any], out: Path) -> None:
         )
 
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+app = command_app()
 app.command("camera")(camera)

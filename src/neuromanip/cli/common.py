@@ -27,6 +27,16 @@ class ScaleChoice(StrEnum):
 SCALE_HELP = "smoke (seconds, not a result), quick (minutes) or paper (the paper's sizes)"
 
 
+def command_app(**options: Any) -> typer.Typer:
+    """A command module's Typer app, set up as every ``neuromanip`` command is: plain
+    click help and errors (no rich panels: a usage error is one ``Error:`` line, and the
+    help draws without loading rich's renderer), no completion install, no pretty
+    tracebacks."""
+    return typer.Typer(
+        add_completion=False, pretty_exceptions_enable=False, rich_markup_mode=None, **options
+    )
+
+
 @contextmanager
 def user_errors() -> Iterator[None]:
     """Turn ``UserError`` into one line on stderr and exit status 2."""

@@ -12,7 +12,7 @@ from typing import Annotated, Any
 
 import typer
 
-from neuromanip.cli.common import SCALE_HELP, ScaleChoice
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice, command_app
 
 
 def _fmt(value: Any, spec: str) -> str:
@@ -95,5 +95,5 @@ def grasp(
     )
 
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+app = command_app()
 app.command("grasp")(grasp)

@@ -12,19 +12,17 @@ from typing import Annotated, Any
 
 import typer
 
-from neuromanip.cli.common import ScaleChoice
+from neuromanip.cli.common import ScaleChoice, command_app
 from neuromanip.cli.reach_project import register as register_project
 from neuromanip.cli.reach_prune import register as register_prune
 from neuromanip.config import at_scale, doc_of
 from neuromanip.rl.config import DQNConfig
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.reach.config import ReachStudyConfig
 
-app = typer.Typer(
+app = command_app(
     help="Reaching studies (Feldotto et al. 2022): train, prune, project.",
     no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
 )
 
 SCALE_HELP_TRAIN = (
@@ -72,7 +70,7 @@ def train_configs(
     return arm, dqn, base.transfer_episodes if transfer is None else transfer
 
 
-@app.command("train")
+@app.command("train", short_help="Train DQN networks on the planar arm until they pass validation.")
 def reach_train(
     out: Annotated[Path, typer.Option(help="run folder to write (config, metrics, results)")],
     joints: Annotated[int, typer.Option(help=doc_of(ArmConfig, "n_joints"))] = 3,

@@ -25,7 +25,9 @@ SCALE_HELP_PROJECT = (
 
 def register(reach_app: typer.Typer) -> None:
     """Add the ``project`` command to the ``reach`` sub-app."""
-    reach_app.command("project")(reach_project)
+    reach_app.command(
+        "project", short_help="Map activations between networks of 2-4 joint arms (Eq. 5-9)."
+    )(reach_project)
 
 
 def _joints(text: str) -> tuple[int, ...]:

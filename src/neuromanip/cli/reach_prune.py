@@ -14,7 +14,7 @@ import typer
 from neuromanip.cli.common import ScaleChoice
 from neuromanip.config import at_scale, doc_of, with_overrides
 from neuromanip.rl.config import DQNConfig
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.config import (
     DEFAULT_NETWORKS,
     N_JOINTS,
@@ -31,7 +31,9 @@ SCALE_HELP_PRUNE = (
 
 def register(reach_app: typer.Typer) -> None:
     """Add the ``prune`` command to the ``reach`` sub-app."""
-    reach_app.command("prune")(reach_prune)
+    reach_app.command(
+        "prune", short_help="Prune trained networks by merging neurons (Eq. 2-4), retrain."
+    )(reach_prune)
 
 
 def _help(cls: type, name: str, default: Any) -> str:

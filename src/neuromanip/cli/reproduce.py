@@ -7,9 +7,9 @@ from typing import Annotated, Any
 
 import typer
 
-from neuromanip.cli.common import SCALE_HELP, ScaleChoice, user_errors
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice, command_app, user_errors
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+app = command_app()
 
 
 @app.command()

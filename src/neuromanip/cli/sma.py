@@ -11,7 +11,7 @@ from typing import Annotated
 
 import typer
 
-from neuromanip.cli.common import SCALE_HELP, ScaleChoice
+from neuromanip.cli.common import SCALE_HELP, ScaleChoice, command_app
 
 
 def sma(
@@ -77,5 +77,5 @@ def sma(
     )
 
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+app = command_app()
 app.command("sma")(sma)

@@ -23,7 +23,13 @@ from typing import Annotated, Any
 import typer
 from click.core import ParameterSource
 
-from neuromanip.cli.common import SCALE_HELP, ScaleChoice, progress_printer, user_errors
+from neuromanip.cli.common import (
+    SCALE_HELP,
+    ScaleChoice,
+    command_app,
+    progress_printer,
+    user_errors,
+)
 from neuromanip.config import at_scale, doc_of
 from neuromanip.errors import UserError
 from neuromanip.studies.tele.config import TeleStudyConfig
@@ -373,12 +379,10 @@ def tele_demo_scenario(
     typer.echo(f"wrote {file}")
 
 
-app = typer.Typer(
+app = command_app(
     help="Telemanipulation of the SMA hand (seed 002): slave server, browser viewer, "
     "scripted sessions.",
     invoke_without_command=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
 )
 app.callback(invoke_without_command=True)(tele_main)
 app.command("serve")(tele_serve)

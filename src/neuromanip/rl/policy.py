@@ -13,7 +13,7 @@ from neuromanip.errors import UserError
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.rl.validation import greedy_actions
 from neuromanip.runs import load_checkpoint, save_checkpoint
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 
 POLICY_KIND = "reach-policy"
 

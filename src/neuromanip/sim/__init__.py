@@ -7,8 +7,9 @@ __getattr__, __dir__, __all__ = lazy.attach(
     __name__,
     submodules=["grasp", "sma"],
     submod_attrs={
+        "arm_config": ["ArmConfig"],
+        "planar_inputs": ["INPUT_TRANSFORMS", "transform_angles", "transform_observations"],
         "planar_arm": [
-            "ArmConfig",
             "PlanarArmBatch",
             "fingertip",
             "forward_kinematics",

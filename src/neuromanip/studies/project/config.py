@@ -15,7 +15,7 @@ from typing import Any, Literal
 from neuromanip.config import SCALES, Knobs, knob
 from neuromanip.errors import UserError
 from neuromanip.rl.config import ALLOWED_WIDTHS, DQNConfig
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.project.claims import (
     PAPER_EPISODES,
     PAPER_LAMBDA,

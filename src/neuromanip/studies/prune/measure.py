@@ -9,7 +9,7 @@ from neuromanip.analysis.sampling import sample_episode_observations
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.rl.dqn import DQNConfig
 from neuromanip.rl.validation import VALIDATION_EPISODES, run_greedy_episodes
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.seeds import EVAL_STREAM
 
 

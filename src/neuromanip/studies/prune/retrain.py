@@ -28,7 +28,7 @@ from neuromanip.rl.policy import load_network, save_policy
 from neuromanip.rl.validation import VALIDATION_EPISODES, passes
 from neuromanip.run_folder import finite
 from neuromanip.runs import atomic_write_json
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.config import PruneConfig
 from neuromanip.studies.prune.measure import evaluate, total_neurons
 from neuromanip.studies.reach.training import ReachTraining

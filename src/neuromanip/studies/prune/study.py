@@ -66,7 +66,7 @@ from neuromanip.rl.dqn import DQNConfig
 from neuromanip.rl.policy import load_network
 from neuromanip.run_folder import Progress, RunFolder
 from neuromanip.runs import atomic_write_json, to_jsonable
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune import figures as prune_figures
 from neuromanip.studies.prune.analysis import distance_analysis
 from neuromanip.studies.prune.config import DEFAULT_NETWORKS, N_JOINTS, PruneConfig

@@ -9,7 +9,7 @@ from typing import Any
 from neuromanip.config import Knobs, knob
 from neuromanip.errors import UserError
 from neuromanip.rl.config import ALLOWED_WIDTHS, DQNConfig
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.reach.claims import PAPER_NETWORKS
 
 Overrides = tuple[tuple[str, Any], ...]

@@ -35,7 +35,7 @@ from neuromanip.runs import (
     to_jsonable,
     truncate_jsonl,
 )
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.reach.figures import learning_curve
 
 CHECKPOINT_KIND = "dqn-ensemble"

@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.sim.planar_arm import ArmConfig
+from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.sim.planar_arm import forward_kinematics as arm_kinematics
 from neuromanip.sim.sma.dh import DHHand
 from neuromanip.sim.sma.hand import DIGITS, JOINT_NAMES, HandConfig
