@@ -18,8 +18,8 @@ from gymnasium import spaces
 
 from neuromanip.envs.reach import observation_space
 from neuromanip.errors import UserError
-from neuromanip.sim.mujoco_arm import MuJoCoArm, MuJoCoArmConfig
 from neuromanip.sim.arm_config import ArmConfig
+from neuromanip.sim.mujoco_arm import MuJoCoArm, MuJoCoArmConfig
 
 ARM_FIELDS = tuple(f.name for f in dataclasses.fields(ArmConfig))
 MUJOCO_FIELDS = tuple(f.name for f in dataclasses.fields(MuJoCoArmConfig))
