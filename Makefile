@@ -11,7 +11,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 OUT ?= runs/reproduce
 
-.PHONY: run test test-slow lint bench clean
+.PHONY: run test test-slow lint docs bench clean
 
 $(VENV)/bin/python:
 	$(PYTHON) -m venv $(VENV_FLAGS) $(VENV)
@@ -43,9 +43,16 @@ PYTEST_WORKERS ?= 2
 
 test: lint
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict -q
+
+# Render the generated tables of the docs pages and the README from docs/results and
+# benchmarks/results, then build the site into site/ (a broken link or page fails).
+docs: $(VENV)/.installed-test
+	$(PY) -m neuromanip.docs_render
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 test-slow: $(VENV)/.installed-test
 	MUJOCO_GL=$${MUJOCO_GL:-egl} $(VENV)/bin/pytest -q -n $(PYTEST_WORKERS) --dist loadfile -m slow
 
 clean:
-	rm -rf $(VENV) build src/*.egg-info .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build site src/*.egg-info .pytest_cache .mypy_cache .ruff_cache

@@ -48,6 +48,13 @@ class PartReport:
     figures: list[Figure]
     config: dict[str, Any]
     results: dict[str, Any]
+    # The study results the rows were made from (``StudyPart.rows(source)`` makes them
+    # again): what ``neuromanip publish`` keeps for the docs.
+    source: dict[str, Any] = dataclasses.field(default_factory=dict)
+
+
+#: How a verdict is printed in the tables (report, summary.md, docs, README).
+MARKS: dict[str, str] = {"meets": "✓ meets", "beats": "▲ beats", "misses": "✗ misses", "n/a": "–"}
 
 
 PartRunner = Callable[[Path, str, Any], "PartReport"]
@@ -153,6 +160,15 @@ class StudyPart:
     estimates_s: Mapping[str, float] = dataclasses.field(default_factory=dict)
     needs: tuple[str, ...] = ()
     runner: PartRunner | None = None
+    # Rows beyond the fixed-key claims, made from the same results (Fig. 11 ranges,
+    # findings, one row per arm...).
+    extra_rows: Callable[[dict[str, Any]], Sequence[Row]] | None = None
+
+    def rows(self, results: dict[str, Any]) -> list[Row]:
+        """The part's ours-vs-paper rows from its study results: the claims, then the
+        extra rows. The report, summary.md, the docs pages and the README use this."""
+        extra = list(self.extra_rows(results)) if self.extra_rows is not None else []
+        return [*rows(results, self.claims), *extra]
 
     def report(
         self,
@@ -162,7 +178,6 @@ class StudyPart:
         wall_s: float,
         sample_sizes: str,
         config: dict[str, Any],
-        extra_rows: Sequence[Row] = (),
     ) -> PartReport:
         """The part's report from the study's results and its figure folder."""
         return PartReport(
@@ -171,8 +186,26 @@ class StudyPart:
             seed=self.seed,
             sample_sizes=sample_sizes,
             wall_s=wall_s,
-            rows=[*rows(results, self.claims), *extra_rows],
+            rows=self.rows(results),
             figures=figures(figure_dir, self.captions),
             config=config,
             results=flat(self.name, results),
+            source=results,
         )
+
+
+def rows_markdown(rows: Sequence[Row], *, part: str | None = None) -> str:
+    """Ours-vs-paper rows as a Markdown table (with a part column when ``part`` is given):
+    summary.md, the docs pages and the README all render rows with this."""
+    head = ["quantity", "paper", "ours", "mark"]
+    lines = []
+    if part is not None:
+        head = ["part", *head]
+    lines.append("| " + " | ".join(head) + " |")
+    lines.append("|" + "---|" * len(head))
+    for r in rows:
+        cells = [r.quantity, r.paper, r.ours, MARKS[r.verdict]]
+        if part is not None:
+            cells = [part, *cells]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"

@@ -16,11 +16,8 @@ from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
 
-from neuromanip.claims import PartReport, Row
+from neuromanip.claims import MARKS, PartReport, Row, rows_markdown
 from neuromanip.runs import atomic_write_bytes, to_jsonable
-
-MARKS: dict[str, str] = {"meets": "✓ meets", "beats": "▲ beats", "misses": "✗ misses", "n/a": "–"}
-
 
 PACKAGES = ("neuromanip", "torch", "numpy", "scipy", "gymnasium", "mujoco", "matplotlib")
 
@@ -117,16 +114,11 @@ def render_report(parts: Sequence[PartReport], *, scale: str, total_wall_s: floa
 
 def render_summary_markdown(parts: Sequence[PartReport], *, scale: str, total_wall_s: float) -> str:
     """The ours-vs-paper rows of every part as one Markdown table (for READMEs, issues)."""
-    lines = [
-        f"Scale {scale}, total wall time {total_wall_s:.0f} s.",
-        "",
-        "| part | quantity | paper | ours | mark |",
-        "|---|---|---|---|---|",
-    ]
-    for p in parts:
-        for r in p.rows:
-            cells = [p.name, r.quantity, r.paper, r.ours, MARKS[r.verdict]]
-            lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    tables = [rows_markdown(p.rows, part=p.name).splitlines() for p in parts]
+    body = tables[0] if tables else rows_markdown([], part="").splitlines()
+    for t in tables[1:]:
+        body.extend(t[2:])
+    lines = [f"Scale {scale}, total wall time {total_wall_s:.0f} s.", "", *body]
     return "\n".join(lines) + "\n"
 
 

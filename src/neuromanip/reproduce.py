@@ -28,6 +28,7 @@ from neuromanip.claims import Figure, PartReport, Row, StudyPart
 from neuromanip.config import SCALES, config_hash
 from neuromanip.errors import UserError
 from neuromanip.executors import Prioritised
+from neuromanip.publish import PROVENANCE, provenance
 from neuromanip.report import write_report
 from neuromanip.runs import atomic_write_json, to_jsonable
 
@@ -164,8 +165,10 @@ def reproduce(
     executor: Any,
     log: Log,
     progress: Progress = _no_progress,
+    command: str = "",
 ) -> dict[str, Any]:
-    """Run the chosen parts, write DIR/report.html and DIR/results.json."""
+    """Run the chosen parts, write DIR/report.html, DIR/results.json and
+    DIR/provenance.json (``command``, the scale, each part's configuration hash)."""
     if scale not in SCALES:
         raise UserError(f"--scale: {scale!r} is not allowed; choose one of {', '.join(SCALES)}")
     names = parse_only(only, scale)
@@ -183,6 +186,8 @@ def reproduce(
         merged[f"{report.name}_wall_s"] = report.wall_s
     atomic_write_json(out / "results.json", to_jsonable(merged))
     write_report(out / "report.html", reports, scale=scale, total_wall_s=total)
+    digests = {n: config_hash({"part": n, "scale": scale}) for n in names}
+    atomic_write_json(out / PROVENANCE, {**provenance(command, scale), "parts": digests})
     return {"results": merged, "reports": reports}
 
 

@@ -12,6 +12,18 @@ from neuromanip.cli.common import SCALE_HELP, ScaleChoice, command_app, user_err
 app = command_app()
 
 
+def _command_line(scale: str, only: str | None, executor: str, workers: int | None) -> str:
+    """The command that reproduces a run (its folder and publishing aside)."""
+    words = ["neuromanip", "reproduce", "--scale", scale]
+    if only:
+        words += ["--only", only]
+    if executor != "local":
+        words += ["--executor", executor]
+    if workers is not None:
+        words += ["--workers", str(workers)]
+    return " ".join(words)
+
+
 @app.command()
 def reproduce_cmd(
     out: Annotated[Path, typer.Option(help="folder for report.html, results.json and parts")],
@@ -28,6 +40,13 @@ def reproduce_cmd(
     ] = None,
     workers: Annotated[
         int | None, typer.Option(help="parallel pieces (default: the CPU count)")
+    ] = None,
+    publish: Annotated[
+        Path | None,
+        typer.Option(
+            help="also keep every part's results and figures for the docs in this folder "
+            "(docs/results), with the command and configuration hash that made them"
+        ),
     ] = None,
 ) -> None:
     """Run every study, write DIR/report.html and DIR/results.json (resumable)."""
@@ -67,9 +86,15 @@ def reproduce_cmd(
                     executor=pool,
                     log=console.log,
                     progress=progress,
+                    command=_command_line(scale.value, only, executor, workers),
                 )
         finally:
             pool.close()
+        if publish is not None:
+            from neuromanip.publish import publish as publish_run
+
+            parts = publish_run(out, publish)
+            typer.echo(f"published {', '.join(parts)} to {publish}")
     table = Table(title="ours vs paper")
     for column in ("part", "quantity", "paper", "ours", "mark"):
         table.add_column(column)

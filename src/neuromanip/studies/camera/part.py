@@ -65,7 +65,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
         f"closed loop: {hands} hand(s) per protocol and source ({hands * 8} joints per "
         f"desired angle with all fingers, {hands * 2} with one finger per hand)",
         config={"scale": scale, "study": to_jsonable(config_for(scale))},
-        extra_rows=fig11_rows(r),
     )
 
 
@@ -78,4 +77,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    extra_rows=fig11_rows,
 )

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from neuromanip.claims import Claim, rows
+from neuromanip.claims import Claim, rows, rows_markdown
 
 SEED_FILE = "000_e6037c9820938bc1.txt"
 TITLE = "Matsuoka 1995 — grasp learning: hardness, slip and grasp choice"
@@ -132,8 +132,4 @@ def paper_results() -> dict[str, float]:
 
 def ours_vs_paper_markdown(results: dict[str, Any]) -> str:
     """The rows of ``CLAIMS`` for one run as a Markdown table (``ours_vs_paper.md``)."""
-    lines = ["| quantity | paper | ours | mark |", "|---|---|---|---|"]
-    for row in rows(results, CLAIMS):
-        cells = (row.quantity, row.paper, row.ours, row.verdict)
-        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
-    return "\n".join(lines) + "\n"
+    return rows_markdown(rows(results, CLAIMS))

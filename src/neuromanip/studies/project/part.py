@@ -53,7 +53,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
         f" joints), {config.prune_steps} pruning step(s), {config.validation_episodes} "
         "validation episodes per target",
         config={"scale": scale, "study": to_jsonable(config)},
-        extra_rows=finding_rows(r),
     )
 
 
@@ -66,4 +65,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    extra_rows=finding_rows,
 )

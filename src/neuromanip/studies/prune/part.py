@@ -59,7 +59,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
         sample_sizes=f"{chosen} network(s) of {networks.width} neurons per layer on the "
         f"{N_JOINTS}-joint arm; {config.sample_episodes} sample episodes",
         config={"scale": scale, "prune": to_jsonable(config)},
-        extra_rows=step_rows(r),
     )
 
 
@@ -72,4 +71,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    extra_rows=step_rows,
 )

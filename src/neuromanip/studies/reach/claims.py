@@ -58,6 +58,14 @@ def arm_rows(n_joints: int, width: int, r: dict[str, Any]) -> list[Row]:
     return rows
 
 
+def reach_rows(source: dict[str, Any]) -> list[Row]:
+    """The rows of every arm: ``source`` is ``{"width": w, "arms": {"<n>": results}}``."""
+    out: list[Row] = []
+    for n, r in source.get("arms", {}).items():
+        out.extend(arm_rows(int(n), int(source["width"]), r))
+    return out
+
+
 def arm_figure(folder: Path, n_joints: int, width: int, r: dict[str, Any]) -> Figure:
     """The learning curve of one arm's run folder, with its caption."""
     caption = CAPTIONS["learning_curve"].format(n=n_joints, networks=r["networks"], width=width)

@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from neuromanip.claims import Figure, PartReport, Row, StudyPart
+from neuromanip.claims import Figure, PartReport, StudyPart
 from neuromanip.config import SCALES as SCALE_NAMES
 from neuromanip.config import at_scale, to_jsonable
 from neuromanip.studies.reach.claims import (
@@ -19,7 +19,7 @@ from neuromanip.studies.reach.claims import (
     SEED_FILE,
     TITLE,
     arm_figure,
-    arm_rows,
+    reach_rows,
 )
 from neuromanip.studies.reach.config import ReachStudyConfig
 
@@ -99,12 +99,12 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     ]
     outputs = executor.map(train_piece, pieces)
     results: dict[str, Any] = {}
-    rows: list[Row] = []
+    source: dict[str, Any] = {"width": config.width, "arms": {}}
     figures: list[Figure] = []
     for piece, r in zip(pieces, outputs, strict=True):
         n = piece["n_joints"]
         results.update(arm_numbers(n, r))
-        rows.extend(arm_rows(n, config.width, r))
+        source["arms"][str(n)] = r
         figures.append(arm_figure(Path(piece["out_dir"]), n, config.width, r))
     return PartReport(
         name="reach",
@@ -115,10 +115,11 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
             f"{config.transfer_episodes} MuJoCo transfer episodes per network"
         ),
         wall_s=time.perf_counter() - start,
-        rows=rows,
+        rows=PART.rows(source),
         figures=figures,
         config={"scale": scale, "study": to_jsonable(config)},
         results=results,
+        source=source,
     )
 
 
@@ -131,4 +132,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    extra_rows=reach_rows,
 )

@@ -58,7 +58,6 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
         sample_sizes=f"{trials or 0:.0f} trials per desired angle at the {scale} scale "
         "(see the run's config)",
         config={"scale": scale, "study": to_jsonable(config_for(scale))},
-        extra_rows=fig11_rows(r),
     )
 
 
@@ -71,4 +70,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    extra_rows=fig11_rows,
 )

@@ -1,0 +1,169 @@
+"""Render the generated blocks of the docs pages and the README from results files.
+
+A page marks a generated block with an HTML comment pair::
+
+    <!-- neuromanip:rows sma -->          the ours-vs-paper table of a published part
+    <!-- neuromanip:rows sma 0,1 -->      only those rows (the README's headline)
+    <!-- neuromanip:figures sma -->       the part's figures with their captions
+    <!-- neuromanip:bench camera_speed --> a benchmark's numbers and its command
+    ...                                   (replaced on every render)
+    <!-- /neuromanip -->
+
+Tables come from ``docs/results/<part>/results.json`` (written by ``neuromanip reproduce
+--publish``) through ``StudyPart.rows``, the code that makes the HTML report's rows, and
+``claims.rows_markdown``, the code that writes summary.md. ``python -m
+neuromanip.docs_render`` rewrites the blocks; ``--check`` lists the blocks that differ
+from what the results give (the test suite runs it), so a number typed by hand into a
+generated block, or a results file changed without rendering, fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+from neuromanip.claims import Row, rows_markdown
+from neuromanip.publish import load_published
+from neuromanip.reproduce import load_part
+
+BLOCK = re.compile(
+    r"(<!-- neuromanip:(?P<kind>rows|figures|bench) (?P<args>[^>]*?) -->\n)(?P<body>.*?)"
+    r"(<!-- /neuromanip -->)",
+    re.S,
+)
+
+
+def _relative(target: Path, page: Path) -> str:
+    return Path(os.path.relpath(target, page.parent)).as_posix()
+
+
+def _provenance_line(record: dict[str, Any]) -> str:
+    return (
+        f"*From `{record['command']}` ({record['scale']} scale, neuromanip "
+        f"{record['neuromanip_version']}, {record['written_utc']}, {record['machine']}; "
+        f"configuration hash `{record['config_hash']}`). {record['sample_sizes']}.*\n"
+    )
+
+
+def rows_block(results_dir: Path, name: str, pick: list[int] | None) -> str:
+    """The Markdown table of a published part's rows (``pick``: row indices)."""
+    record = load_published(results_dir, name)
+    rows: list[Row] = load_part(name).rows(record["source"])
+    if pick is not None:
+        rows = [rows[i] for i in pick if i < len(rows)]
+    return rows_markdown(rows) + "\n" + _provenance_line(record)
+
+
+def figures_block(results_dir: Path, name: str, page: Path, stems: list[str] | None) -> str:
+    """Image links of a published part's figures, each with its caption."""
+    record = load_published(results_dir, name)
+    out = []
+    for figure in record["figures"]:
+        if stems is not None and Path(figure["file"]).stem not in stems:
+            continue
+        link = _relative(results_dir / name / figure["file"], page)
+        out.append(f"![{figure['caption']}]({link})\n\n*{figure['caption']}*\n")
+    return "\n".join(out) if out else "*No figures published for this part.*\n"
+
+
+def _scalar_rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
+    if isinstance(value, dict):
+        out: list[tuple[str, str]] = []
+        for k, v in value.items():
+            out.extend(_scalar_rows(v, f"{prefix}{k}."))
+        return out
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return [(prefix[:-1], str(value))]
+    if isinstance(value, int | float):
+        return [(prefix[:-1], f"{value:.4g}")]
+    return []
+
+
+def _documented_command(bench_root: Path, name: str) -> str:
+    """The command in the docstring of the benchmark script that wrote ``name``.json (the
+    script whose name begins the results file's name)."""
+    scripts = sorted(bench_root.glob("*.py"), key=lambda p: -len(p.stem))
+    for script in scripts:
+        if name.startswith(script.stem):
+            for line in script.read_text(encoding="utf-8").splitlines():
+                if line.strip().startswith("python benchmarks/"):
+                    return line.strip()
+            return f"python benchmarks/{script.name}"
+    return f"benchmarks/results/{name}.json"
+
+
+def bench_block(bench_dir: Path, name: str) -> str:
+    """A benchmark's numbers (every scalar of its results file) and its command."""
+    path = bench_dir / f"{name}.json"
+    data = json.loads(path.read_text())
+    if data.get("command"):
+        lines = [f"`{data['command']}`"]
+    else:
+        lines = [
+            f"`{_documented_command(bench_dir.parent, name)}` (the script's documented "
+            "command; the options of this run are the numbers below)"
+        ]
+    lines += ["", "| quantity | value |", "|---|---|"]
+    for key, value in _scalar_rows({k: v for k, v in data.items() if k != "command"}):
+        lines.append(f"| {key} | {value.replace('|', '/')} |")
+    return "\n".join(lines) + "\n"
+
+
+def render_text(text: str, page: Path, root: Path) -> str:
+    """``text`` with every generated block rendered afresh."""
+    results_dir = root / "docs" / "results"
+    bench_dir = root / "benchmarks" / "results"
+
+    def block(match: re.Match[str]) -> str:
+        kind, args = match["kind"], match["args"].split()
+        name = args[0]
+        rest = args[1].split(",") if len(args) > 1 else None
+        if kind == "rows":
+            body = rows_block(results_dir, name, [int(i) for i in rest] if rest else None)
+        elif kind == "figures":
+            body = figures_block(results_dir, name, page, rest)
+        else:
+            body = bench_block(bench_dir, name)
+        return f"{match.group(1)}{body}{match.group(5)}"
+
+    return BLOCK.sub(block, text)
+
+
+def pages(root: Path) -> list[Path]:
+    """The README and every docs page."""
+    return [root / "README.md", *sorted((root / "docs").rglob("*.md"))]
+
+
+def render(root: Path, *, check: bool) -> list[Path]:
+    """Render every page under ``root``; with ``check``, change nothing and return the
+    pages whose generated blocks differ from what the results give."""
+    stale = []
+    for page in pages(root):
+        text = page.read_text(encoding="utf-8")
+        fresh = render_text(text, page, root)
+        if fresh != text:
+            stale.append(page)
+            if not check:
+                page.write_text(fresh, encoding="utf-8")
+    return stale
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m neuromanip.docs_render [--check] [--root DIR]``."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="fail on stale blocks")
+    parser.add_argument("--root", type=Path, default=Path.cwd())
+    args = parser.parse_args(argv)
+    stale = render(args.root, check=args.check)
+    for page in stale:
+        print(f"{'stale' if args.check else 'rendered'}: {page}")
+    return 1 if args.check and stale else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
