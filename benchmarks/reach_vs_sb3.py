@@ -1,23 +1,43 @@
-"""Ours vs Stable-Baselines3 DQN on the planar reaching task, side by side on one machine.
+"""Ours vs Stable-Baselines3 PPO on the planar reaching task: env steps and wall time to a
+pass of the paper's validation test, both learners in one run on one machine.
 
-Both learners use the paper's network (six hidden ReLU layers of ``--width``), the same
-environment and the paper's validation test (300 episodes, final reward ≥ 0.9, pass at
-≥ 279 successes). SB3 gets the actions flattened to Discrete(3**n) and sensible settings
-(Adam 1e-3, batch 256, γ = 0.95, ε-greedy 1 → 0.02 over 20 % of its step budget, soft
-target updates); it is validated every ``--sb3-validate-every`` steps (validation time
-counts for both). SB3 runs until it passes or ``--sb3-wall-s`` is spent; if it never
-passes, its best accuracy within the wall time is reported and the speed-up is a lower
-bound.
+Both learners use the paper's network (six hidden ReLU layers of ``--width``) and are
+judged by the project's validation code (``neuromanip.rl.validation``): 300 fresh goals
+per validation (``validation_rngs([seed], stream 1, index)``), greedy actions
+(``greedy_actions``: the per-joint argmax of the network's 3n outputs read as n
+triplets), final reward >= 0.9, a pass at >= 279 successes (``passes``).
 
-    python benchmarks/reach_vs_sb3.py --joints 3 --width 48 --sb3-wall-s 900
+* ours: ``EnsembleDQN`` through ``ReachTraining`` (one network, ``DQNConfig``'s defaults:
+  32 arms, validated every 2 rounds = 3,840 env steps), until it passes.
+* PPO (the main peer): ``MultiDiscrete`` actions natively, on
+  ``gymnasium.make("neuromanip/ReachPlanar-v0", n_joints=n)``, 16 envs (``make_vec_env``),
+  the paper's network as policy and as value network (separate), SB3's other defaults
+  (n_steps 2048, batch 64, 10 epochs, Adam 3e-4, gamma 0.99, GAE 0.95, clip 0.2). Its
+  greedy action per joint is the argmax of that joint's 3 action logits, which
+  ``greedy_actions`` computes from the concatenated logits, so it is SB3's deterministic
+  action. It is validated after every policy update (its policy changes only there,
+  every 16 x 2048 = 32,768 env steps) until it passes, ``--ppo-max-steps`` are spent or
+  ``--ppo-wall-s`` have passed.
+* SB3 DQN (optional, ``--dqn-wall-s`` > 0): actions flattened to Discrete(3**n); it never
+  passed before (best 201/300 in 600 s: ``results/reach_vs_sb3_600s.json``), so the
+  default run leaves it out.
+
+Wall time counts training and validation, from the start of training to the pass; both
+run with one torch thread.
+
+    nice -n 10 python benchmarks/reach_vs_sb3.py --joints 3 --width 48
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import os
+import platform
+import shlex
+import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -28,55 +48,159 @@ import torch
 import neuromanip  # noqa: F401  (registers the env ids)
 from neuromanip.envs import FlattenReachActions
 from neuromanip.rl.dqn import DQNConfig, validation_rngs
-from neuromanip.rl.validation import VALIDATION_EPISODES, passes
+from neuromanip.rl.validation import VALIDATION_EPISODES, passes, run_greedy_episodes
 from neuromanip.runs import atomic_write_json
-from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
+from neuromanip.sim.planar_arm import ArmConfig
 from neuromanip.studies.reach.training import ReachTraining
 
+ENV_ID = "neuromanip/ReachPlanar-v0"
+QFunction = Callable[[torch.Tensor], torch.Tensor]
 
-def run_ours(arm: ArmConfig, width: int, seed: int, networks: int) -> dict[str, float]:
-    """Train our ensemble DQN to validation; return its speed figures."""
+
+def successes(q_function: QFunction, arm: ArmConfig, seed: int, index: int) -> int:
+    """The paper's validation test ``index`` for one learner (the code ours uses)."""
+    rngs = validation_rngs([seed], stream=1, index=index)
+    rewards = run_greedy_episodes(q_function, arm, rngs, VALIDATION_EPISODES)
+    return int((rewards[0] >= arm.success_reward).sum())
+
+
+def run_ours(arm: ArmConfig, width: int, seed: int) -> dict[str, Any]:
+    """Train our DQN (one network) to validation; its steps and wall time to the pass."""
     with tempfile.TemporaryDirectory() as tmp:
-        dqn = DQNConfig(width=width, seed=seed, networks=networks)
-        results = ReachTraining(arm, dqn, Path(tmp) / "run", checkpoint_every_s=1e9).run()
-    eps = [e for e in results["episodes_to_validate"] if e is not None]
+        dqn = DQNConfig(width=width, seed=seed, networks=1)
+        training = ReachTraining(
+            arm, dqn, Path(tmp) / "run", checkpoint_every_s=1e9, transfer_episodes=0
+        )
+        results = training.run()
+        validations = training.agent.validations
     return {
-        "wall_s": results["wall_s"],
-        "env_steps": results["env_steps"],
+        "passed": bool(results["validated"][0]),
+        "env_steps": int(results["env_steps"]),
+        "wall_s": float(results["wall_s"]),
         "env_steps_per_s": results["env_steps"] / results["wall_s"],
-        "validated": float(all(results["validated"])),
-        "episodes_to_validate": float(max(eps)) if eps else float("nan"),
-        "best_successes": float(max(results["successes"])),
+        "successes": int(results["successes"][0]),
+        "episodes_to_validate": results["episodes_to_validate"][0],
+        "validations": validations,
+        "gradient_steps": int(results["gradient_steps"]),
     }
 
 
-def sb3_successes(model: object, arm: ArmConfig, index: int) -> int:
-    """The validation test for an SB3 model with flattened actions."""
-    rng = validation_rngs([0], stream=1, index=index)[0]
-    arms = PlanarArmBatch(arm, batch=VALIDATION_EPISODES)
-    arms.reset(rng)
-    powers = 3 ** np.arange(arm.n_joints)
-    reward = np.zeros(VALIDATION_EPISODES)
-    for _ in range(arm.max_steps):
-        flat, _ = model.predict(arms.observe().astype(np.float32), deterministic=True)  # type: ignore[attr-defined]
-        digits = (np.asarray(flat)[:, None] // powers) % 3
-        reward = arms.step(digits)
-    return int((reward >= arm.success_reward).sum())
+def ppo_logits(model: Any) -> QFunction:
+    """PPO's action logits, (M, B, obs) -> (M, B, 3n): joint j's three at 3j .. 3j + 2."""
+    policy = model.policy
+
+    def q(obs: torch.Tensor) -> torch.Tensor:
+        dist = policy.get_distribution(obs.reshape(-1, obs.shape[-1]))
+        logits = torch.cat([d.logits for d in dist.distribution], dim=-1)
+        return logits.reshape(*obs.shape[:-1], -1)
+
+    return q
 
 
-def run_sb3(
-    arm: ArmConfig, width: int, seed: int, wall_s: float, validate_every: int
-) -> dict[str, float]:
-    """Train SB3 DQN until it passes validation or ``wall_s`` runs out."""
-    from stable_baselines3 import DQN
+def dqn_triplets(model: Any, n_joints: int) -> QFunction:
+    """SB3 DQN's greedy flat action as n one-hot triplets (the same argmax read back)."""
+    powers = 3 ** torch.arange(n_joints)
+
+    def q(obs: torch.Tensor) -> torch.Tensor:
+        flat = model.q_net(obs.reshape(-1, obs.shape[-1])).argmax(dim=-1)
+        digits = (flat[:, None] // powers) % 3
+        one_hot = torch.nn.functional.one_hot(digits, 3).float()
+        return one_hot.reshape(*obs.shape[:-1], 3 * n_joints)
+
+    return q
+
+
+def train_until_pass(
+    model: Any, q_function: QFunction, arm: ArmConfig, seed: int, max_steps: int, wall_s: float
+) -> dict[str, Any]:
+    """``model.learn`` with the validation test after every policy update; stops at the
+    first pass, after ``max_steps`` env steps or ``wall_s`` seconds."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    env = FlattenReachActions(gym.make("neuromanip/ReachPlanar-v0", n_joints=arm.n_joints))
+    state: dict[str, Any] = {"curve": [], "passed_at": None, "stop": False, "seen": -1}
+    start = time.perf_counter()
+
+    def validate(num_timesteps: int, updates: int) -> None:
+        if updates == state["seen"] or state["passed_at"] is not None:
+            return
+        state["seen"] = updates
+        k = successes(q_function, arm, seed, len(state["curve"]))
+        elapsed = time.perf_counter() - start
+        state["curve"].append([round(elapsed, 3), num_timesteps, k])
+        if passes(k):
+            state["passed_at"] = (elapsed, num_timesteps, k)
+            state["stop"] = True
+
+    class Validate(BaseCallback):
+        def _on_rollout_start(self) -> None:  # after each update (and before the first)
+            validate(self.num_timesteps, int(getattr(self.model, "_n_updates", 0)))
+
+        def _on_step(self) -> bool:
+            if time.perf_counter() - start >= wall_s:
+                state["stop"] = True
+            return not state["stop"]
+
+        def _on_training_end(self) -> None:  # the last update of the step budget
+            validate(self.num_timesteps, int(getattr(self.model, "_n_updates", 0)))
+
+    model.learn(total_timesteps=max_steps, callback=Validate())
+    total_s = time.perf_counter() - start
+    best = max((k for _, _, k in state["curve"]), default=0)
+    passed = state["passed_at"]
+    return {
+        "passed": passed is not None,
+        "env_steps": passed[1] if passed else int(model.num_timesteps),
+        "wall_s": passed[0] if passed else total_s,
+        "env_steps_per_s": model.num_timesteps / total_s,
+        "successes": passed[2] if passed else best,
+        "best_successes": best,
+        "validations": len(state["curve"]),
+        "curve_wall_s_steps_successes": state["curve"],
+    }
+
+
+def run_ppo(args: argparse.Namespace, arm: ArmConfig) -> dict[str, Any]:
+    """SB3 PPO on 16 Gymnasium envs with the paper's network as actor and critic."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env
+
+    env = make_vec_env(
+        ENV_ID, n_envs=args.ppo_envs, seed=args.seed, env_kwargs={"n_joints": arm.n_joints}
+    )
+    net = [args.width] * 6
+    model = PPO(
+        "MlpPolicy",
+        env,
+        policy_kwargs={"net_arch": {"pi": net, "vf": net}, "activation_fn": torch.nn.ReLU},
+        seed=args.seed,
+        device="cpu",
+    )
+    names = (
+        "n_steps",
+        "batch_size",
+        "n_epochs",
+        "gamma",
+        "gae_lambda",
+        "learning_rate",
+        "ent_coef",
+    )
+    hyper = {k: getattr(model, k) for k in names}
+    out = train_until_pass(
+        model, ppo_logits(model), arm, args.seed, args.ppo_max_steps, args.ppo_wall_s
+    )
+    return {**out, "envs": args.ppo_envs, **hyper}
+
+
+def run_dqn(args: argparse.Namespace, arm: ArmConfig) -> dict[str, Any]:
+    """SB3 DQN on flattened actions (the earlier peer; it has never passed)."""
+    from stable_baselines3 import DQN
+
+    env = FlattenReachActions(gym.make(ENV_ID, n_joints=arm.n_joints))
     total_steps = 3_000_000
     model = DQN(
         "MlpPolicy",
         env,
-        policy_kwargs={"net_arch": [width] * 6},
+        policy_kwargs={"net_arch": [args.width] * 6},
         learning_rate=1e-3,
         buffer_size=100_000,
         learning_starts=1_000,
@@ -87,92 +211,136 @@ def run_sb3(
         train_freq=1,
         exploration_fraction=0.2 * 300_000 / total_steps,
         exploration_final_eps=0.02,
-        seed=seed,
+        seed=args.seed,
         device="cpu",
     )
-    state: dict[str, Any] = {
-        "best": 0,
-        "passed_at": None,
-        "validations": 0,
-        "start": time.perf_counter(),
-        "curve": [],
-    }
+    q = dqn_triplets(model, arm.n_joints)
+    return train_until_pass_every(model, q, arm, args.seed, total_steps, args.dqn_wall_s)
 
-    class Stop(BaseCallback):
+
+def train_until_pass_every(
+    model: Any, q_function: QFunction, arm: ArmConfig, seed: int, max_steps: int, wall_s: float
+) -> dict[str, Any]:
+    """For an off-policy learner (updated every step): validate every 20,000 env steps."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    curve: list[list[float]] = []
+    start = time.perf_counter()
+
+    class Every(BaseCallback):
         def _on_step(self) -> bool:
-            elapsed = time.perf_counter() - state["start"]
-            if self.num_timesteps % validate_every == 0:
-                k = sb3_successes(self.model, arm, state["validations"])
-                state["validations"] += 1
-                state["best"] = max(state["best"], k)
-                state["curve"].append([elapsed, self.num_timesteps, k])
+            elapsed = time.perf_counter() - start
+            if self.num_timesteps % 20_000 == 0:
+                k = successes(q_function, arm, seed, len(curve))
+                curve.append([round(elapsed, 3), self.num_timesteps, k])
                 if passes(k):
-                    state["passed_at"] = elapsed
                     return False
             return elapsed < wall_s
 
-    model.learn(total_timesteps=total_steps, callback=Stop())
-    wall = time.perf_counter() - state["start"]
+    model.learn(total_timesteps=max_steps, callback=Every())
+    total_s = time.perf_counter() - start
+    passed = bool(curve) and passes(int(curve[-1][2]))
     return {
-        "wall_s": wall,
-        "env_steps": float(model.num_timesteps),
-        "env_steps_per_s": model.num_timesteps / wall,
-        "validated": float(state["passed_at"] is not None),
-        "episodes": model.num_timesteps / arm.max_steps,
-        "best_successes": float(state["best"]),
-        "curve_wall_s_steps_successes": state["curve"],
+        "passed": passed,
+        "env_steps": int(curve[-1][1]) if passed else int(model.num_timesteps),
+        "wall_s": curve[-1][0] if passed else total_s,
+        "env_steps_per_s": model.num_timesteps / total_s,
+        "best_successes": int(max((k for *_, k in curve), default=0)),
+        "validations": len(curve),
+        "curve_wall_s_steps_successes": curve,
     }
 
 
-def successes_by(curve: list[list[float]], wall_s: float) -> int:
-    """Best SB3 validation result reached within ``wall_s`` (0 when none yet)."""
-    return int(max([k for t, _, k in curve if t <= wall_s], default=0))
+def ratios(ours: dict[str, Any], peer: dict[str, Any]) -> dict[str, Any]:
+    """Peer / ours in wall time and env steps to the pass (lower bounds when the peer
+    did not pass)."""
+    return {
+        "wall_time_ratio": peer["wall_s"] / ours["wall_s"],
+        "env_steps_ratio": peer["env_steps"] / ours["env_steps"],
+        "lower_bound": not peer["passed"],
+    }
+
+
+def machine() -> dict[str, Any]:
+    """Where it ran: CPU, load, versions, niceness."""
+    import stable_baselines3
+
+    return {
+        "cpu_count": os.cpu_count(),
+        "processor": platform.processor() or platform.machine(),
+        "load_average_1_5_15": list(os.getloadavg()),
+        "niceness": os.nice(0),
+        "python": platform.python_version(),
+        "torch": torch.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "gymnasium": gym.__version__,
+        "numpy": np.__version__,
+        "torch_threads": torch.get_num_threads(),
+    }
 
 
 def main() -> None:
-    """Run both and print the comparison table."""
+    """Run both learners one after the other; print and write the comparison."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--joints", type=int, default=3)
     parser.add_argument("--width", type=int, default=48)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--sb3-wall-s", type=float, default=900.0)
-    parser.add_argument("--sb3-validate-every", type=int, default=20_000)
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/results/reach_vs_sb3.json"))
+    parser.add_argument("--ppo-envs", type=int, default=16)
+    parser.add_argument("--ppo-max-steps", type=int, default=1_200_000)
+    parser.add_argument("--ppo-wall-s", type=float, default=1_200.0)
+    parser.add_argument("--dqn-wall-s", type=float, default=0.0, help="0: leave SB3 DQN out")
     parser.add_argument(
-        "--ours-from", type=Path, default=None, help="reuse our figures from an earlier JSON"
+        "--out", type=Path, default=Path("benchmarks/results/reach_vs_sb3_ppo.json")
     )
     args = parser.parse_args()
     torch.set_num_threads(1)
+    niceness = os.nice(0)
+    command = shlex.join(["python", *sys.argv])
+    if niceness:
+        command = f"nice -n {niceness} {command}"
     arm = ArmConfig(n_joints=args.joints)
-    if args.ours_from is not None:
-        ours = json.loads(args.ours_from.read_text())["ours"]
+    before = machine()
+    ours = run_ours(arm, args.width, args.seed)
+    print(f"ours: passed={ours['passed']} {ours['env_steps']} steps {ours['wall_s']:.1f} s")
+    ppo = run_ppo(args, arm)
+    print(f"ppo: passed={ppo['passed']} {ppo['env_steps']} steps {ppo['wall_s']:.1f} s")
+    rows: dict[str, Any] = {"ours_ensemble_dqn": ours, "sb3_ppo": ppo}
+    result: dict[str, Any] = {"ppo_vs_ours": ratios(ours, ppo)}
+    if args.dqn_wall_s > 0:
+        rows["sb3_dqn"] = run_dqn(args, arm)
+        result["dqn_vs_ours"] = ratios(ours, rows["sb3_dqn"])
     else:
-        ours = run_ours(arm, args.width, args.seed, networks=1)
-    sb3 = run_sb3(arm, args.width, args.seed, args.sb3_wall_s, args.sb3_validate_every)
-    speedup = sb3["wall_s"] / ours["wall_s"]
-    if sb3["validated"]:
-        note = "SB3 passed"
-    else:
-        note = f"SB3 did not pass in {sb3['wall_s']:.0f} s: speed-up is a lower bound"
-    print(f"n = {args.joints}, width {args.width}, torch threads 1")
-    print(f"{'learner':<10}{'env steps/s':>14}{'wall s':>10}{'passed':>8}{'best k/300':>12}")
-    for name, r in (("ours", ours), ("sb3", sb3)):
-        print(
-            f"{name:<10}{r['env_steps_per_s']:>14.0f}{r['wall_s']:>10.1f}"
-            f"{int(r['validated']):>8}{int(r['best_successes']):>12}"
+        result["sb3_dqn_note"] = (
+            "left out: SB3 DQN on flattened actions never passed (best 201/300 in 600 s, "
+            "103/300 in 1,500 s under load: results/reach_vs_sb3_600s.json, "
+            "reach_vs_sb3_1500s_loaded.json); run with --dqn-wall-s to add it"
         )
-    print(f"wall-time speed-up to validation: >= {speedup:.1f}x ({note})")
-    at_ours = successes_by(sb3["curve_wall_s_steps_successes"], ours["wall_s"])
-    print(f"SB3 at our wall time to pass ({ours['wall_s']:.0f} s): {at_ours}/300")
+    print(f"n = {args.joints}, width {args.width}, one torch thread, one run, seed {args.seed}")
+    print(f"{'learner':<20}{'passed':>8}{'k/300':>7}{'env steps':>12}{'wall s':>9}{'steps/s':>9}")
+    for name, r in rows.items():
+        k = r.get("successes", r.get("best_successes", 0))
+        print(
+            f"{name:<20}{int(r['passed']):>8}{k:>7}{r['env_steps']:>12}"
+            f"{r['wall_s']:>9.1f}{r['env_steps_per_s']:>9.0f}"
+        )
+    ppo_ratio = result["ppo_vs_ours"]
+    bound = ">= " if ppo_ratio["lower_bound"] else ""
+    print(
+        f"PPO / ours to the pass: wall time {bound}{ppo_ratio['wall_time_ratio']:.2f}x, "
+        f"env steps {bound}{ppo_ratio['env_steps_ratio']:.2f}x"
+    )
     atomic_write_json(
         args.out,
         {
-            "ours": ours,
-            "sb3": sb3,
-            "speedup": speedup,
-            "sb3_successes_at_our_wall_s": at_ours,
-            "note": note,
-            **{k: str(v) for k, v in vars(args).items()},
+            "command": command,
+            "arguments": {k: str(v) for k, v in vars(args).items()},
+            "validation": "neuromanip.rl.validation: run_greedy_episodes on "
+            "validation_rngs([seed], 1, index), 300 episodes, final reward >= 0.9, "
+            "passes() at >= 279",
+            "machine_before": before,
+            "machine_after": machine(),
+            **rows,
+            **result,
         },
     )
 

@@ -1,14 +1,15 @@
 """Telemanipulation protocol and slave server: framing round trip, versioning, references
 and acks, abuse handling (malformed, oversized, too frequent, unauthenticated), fuzzing,
 a 50-client churn while a follower keeps its update rate, the glove formats and the
-scripted-session study."""
+scripted-session study. The hostile-input tests run over plain TCP and over TLS (the
+``transport`` fixture; certificates from test_tele_tls.py)."""
 
 import asyncio
 import json
 import math
 import os
 import re
-import socket
+import ssl
 import struct
 import subprocess
 import sys
@@ -38,22 +39,37 @@ from neuromanip.tele.glove import (
     write_glove_csv,
 )
 from neuromanip.tele.server import ServerConfig, ServerThread, TeleServer, check_bind, is_loopback
+from test_tele_tls import Certificates, Transport, make_certificates
 
 TOKEN = "correct-horse-battery-staple"
+PLAIN = Transport()
+
+
+@pytest.fixture(scope="module")
+def certs(tmp_path_factory: pytest.TempPathFactory) -> Certificates:
+    return make_certificates(tmp_path_factory.mktemp("certs"))
+
+
+@pytest.fixture(params=["tcp", "tls"])
+def transport(request: pytest.FixtureRequest, certs: Certificates) -> Transport:
+    """Plain TCP, or TLS with certificates made for this module."""
+    return Transport(certs if request.param == "tls" else None)
 
 
 def run(coro: Any) -> Any:
     return asyncio.run(asyncio.wait_for(coro, 30.0))
 
 
-async def started(**overrides: Any) -> TeleServer:
-    server = TeleServer(ServerConfig(port=0, **overrides))
+async def started(via: Transport = PLAIN, **overrides: Any) -> TeleServer:
+    server = TeleServer(ServerConfig(port=0, **via.server(), **overrides))
     await server.start()
     return server
 
 
-async def raw(server: TeleServer) -> tuple[asyncio.StreamReader, asyncio.StreamWriter]:
-    return await asyncio.open_connection(*server.address)
+async def raw(
+    server: TeleServer, via: Transport = PLAIN
+) -> tuple[asyncio.StreamReader, asyncio.StreamWriter]:
+    return await via.open(server.address)
 
 
 async def recv(reader: asyncio.StreamReader, kind: str | None = None) -> dict[str, Any]:
@@ -70,7 +86,7 @@ async def closed(reader: asyncio.StreamReader) -> bool:
     try:
         while await asyncio.wait_for(reader.read(65536), 5):
             pass
-    except ConnectionError:
+    except (ConnectionError, ssl.SSLError):
         pass
     return True
 
@@ -248,26 +264,30 @@ def test_session_welcome_reference_ack_and_passive_pose() -> None:
     run(main())
 
 
-def test_versions_tokens_observers_and_limits() -> None:
+def test_versions_tokens_observers_and_limits(transport: Transport) -> None:
+    tls = transport.client()
+
     async def main() -> None:
-        server = await started(token=TOKEN, max_message_bytes=1024, handshake_timeout_s=0.3)
+        server = await started(
+            transport, token=TOKEN, max_message_bytes=1024, handshake_timeout_s=0.3
+        )
         try:
             host, port = server.address
             for token in (None, "wrong-token-of-enough-length"):
                 with pytest.raises(P.ProtocolError, match="unauthorized"):
-                    await TeleClient.connect(host, port, token=token)
-            observer = await TeleClient.connect(host, port, token=TOKEN, role="observer")
+                    await TeleClient.connect(host, port, token=token, tls=tls)
+            observer = await TeleClient.connect(host, port, token=TOKEN, role="observer", tls=tls)
             await observer.send_reference({"index.mcp": 0.3})
             err = await recv(observer.reader, "error")
             assert err["code"] == "not_operator" and not err["fatal"]
             # another schema version: a fatal error, then the server closes
-            reader, writer = await raw(server)
+            reader, writer = await raw(server, transport)
             writer.write(P.frame(b'{"v": 99, "type": "hello"}'))
             err = await recv(reader)
             assert (err["code"], err["fatal"]) == ("version", True)
             assert await closed(reader)
             # oversized: refused from the length prefix alone
-            reader, writer = await raw(server)
+            reader, writer = await raw(server, transport)
             writer.write(P.encode(P.hello_message(token=TOKEN)))
             await recv(reader, "welcome")
             writer.write(struct.pack("!I", 10_000_000) + b"x" * 100)
@@ -275,7 +295,7 @@ def test_versions_tokens_observers_and_limits() -> None:
             assert (err["code"], err["fatal"]) == ("too_large", True)
             assert await closed(reader)
             # silence: the handshake times out
-            reader, writer = await raw(server)
+            reader, writer = await raw(server, transport)
             err = await recv(reader)
             assert err["code"] == "handshake"
             assert await closed(reader)
@@ -290,11 +310,11 @@ def test_versions_tokens_observers_and_limits() -> None:
     run(main())
 
 
-def test_malformed_then_too_many_bad_messages_closes() -> None:
+def test_malformed_then_too_many_bad_messages_closes(transport: Transport) -> None:
     async def main() -> None:
-        server = await started(max_bad_messages=3)
+        server = await started(transport, max_bad_messages=3)
         try:
-            client = await TeleClient.connect(*server.address, subscribe=())
+            client = await TeleClient.connect(*server.address, subscribe=(), tls=transport.client())
             client.writer.write(P.frame(b"{not json"))
             err = await recv(client.reader, "error")
             assert (err["code"], err["fatal"]) == ("bad_json", False)
@@ -310,11 +330,13 @@ def test_malformed_then_too_many_bad_messages_closes() -> None:
     run(main())
 
 
-def test_too_frequent_messages_are_dropped_then_closed() -> None:
+def test_too_frequent_messages_are_dropped_then_closed(transport: Transport) -> None:
+    tls = transport.client()
+
     async def main() -> None:
-        server = await started(max_messages_per_s=50, burst=10, max_rate_violations=200)
+        server = await started(transport, max_messages_per_s=50, burst=10, max_rate_violations=200)
         try:
-            client = await TeleClient.connect(*server.address, subscribe=())
+            client = await TeleClient.connect(*server.address, subscribe=(), tls=tls)
             pings = b"".join(P.encode({"type": "ping", "seq": i}) for i in range(100))
             client.writer.write(pings)
             pongs, errors = 0, []
@@ -328,7 +350,7 @@ def test_too_frequent_messages_are_dropped_then_closed() -> None:
             client.writer.write(pings * 3)  # keeps flooding: closed
             assert await closed(client.reader)
             assert server.stats["rate_limited"] > 200
-            other = await TeleClient.connect(*server.address)  # others are unaffected
+            other = await TeleClient.connect(*server.address, tls=tls)  # others are unaffected
             await other.close()
         finally:
             await server.close()
@@ -344,7 +366,10 @@ def test_bind_needs_a_token_off_loopback() -> None:
         assert not is_loopback(host)
         with pytest.raises(UserError, match="requires --token"):
             ServerConfig(host=host)
-        assert ServerConfig(host=host, token=TOKEN).token == TOKEN  # config only, never bound
+        with pytest.raises(UserError, match="requires TLS"):  # a token alone is not enough
+            ServerConfig(host=host, token=TOKEN)
+        tls = {"tls_cert": "server.pem", "tls_key": "server.key"}  # config only, never bound
+        assert ServerConfig(host=host, token=TOKEN, **tls).token == TOKEN
     with pytest.raises(UserError, match="at least 16"):
         ServerConfig(host="0.0.0.0", token="short")
     assert ServerConfig().host == "127.0.0.1"
@@ -360,10 +385,12 @@ def test_parse_address() -> None:
 
 # ---------------------------------------------------------------------------- fuzzing
 @pytest.fixture
-def live_server() -> Iterator[ServerThread]:
-    config = ServerConfig(port=0, max_message_bytes=4096, handshake_timeout_s=0.5)
+def live_server(transport: Transport) -> Iterator[tuple[ServerThread, Transport]]:
+    config = ServerConfig(
+        port=0, max_message_bytes=4096, handshake_timeout_s=0.5, **transport.server()
+    )
     with ServerThread(config) as thread:
-        yield thread
+        yield thread, transport
 
 
 def _frames(payloads: list[bytes]) -> bytes:
@@ -387,29 +414,30 @@ fuzz_payload = st.one_of(
     lying_length=st.none() | st.integers(0, 2**32 - 1),
 )
 def test_fuzzed_clients_never_crash_the_server(
-    live_server: ServerThread,
+    live_server: tuple[ServerThread, Transport],
     hello: bool,
     payloads: list[bytes],
     tail: bytes,
     lying_length: int | None,
 ) -> None:
+    server, via = live_server
     data = P.encode(P.hello_message(subscribe=())) if hello else b""
     data += _frames(payloads)
     if lying_length is not None:
         data += struct.pack("!I", lying_length) + tail  # a frame whose body never comes
     else:
         data += tail  # a torn header or garbage
-    with socket.create_connection(live_server.address, timeout=2) as sock:
+    with via.socket(server.address, timeout_s=2) as sock:
         sock.sendall(data)
         sock.settimeout(0.05)
         end = time.monotonic() + 0.2  # read replies (states, if it subscribed) for a while
         try:
             while sock.recv(65536) and time.monotonic() < end:
                 pass
-        except (TimeoutError, ConnectionError):
+        except (TimeoutError, ConnectionError, ssl.SSLError):
             pass
     # the server still serves a well-behaved client
-    with socket.create_connection(live_server.address, timeout=2) as sock:
+    with via.socket(server.address, timeout_s=2) as sock:
         sock.sendall(P.encode(P.hello_message(subscribe=())) + P.encode({"type": "ping", "seq": 1}))
         kinds = [json.loads(P.recv_frame(sock))["type"] for _ in range(2)]
         assert kinds == ["welcome", "pong"]
@@ -417,15 +445,16 @@ def test_fuzzed_clients_never_crash_the_server(
 
 # ---------------------------------------------------------------------------- load
 SERVE_SCRIPT = """
+import sys
 from neuromanip.cli import main
-main(["tele", "serve", "--port", "0", "--camera-hz", "0", "--duration-s", "25"])
+main(["tele", "serve", "--port", "0", "--camera-hz", "0", "--duration-s", "25", *sys.argv[1:]])
 """
 
 
 @pytest.fixture
-def server_process() -> Iterator[tuple[str, int]]:
+def server_process(transport: Transport) -> Iterator[tuple[str, int]]:
     proc = subprocess.Popen(
-        [sys.executable, "-c", SERVE_SCRIPT],
+        [sys.executable, "-c", SERVE_SCRIPT, *transport.serve_args()],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -436,21 +465,29 @@ def server_process() -> Iterator[tuple[str, int]]:
         line = proc.stdout.readline()
         found = re.search(r"tele server on ([\d.]+):(\d+)", line)
         assert found, line
+        if transport.certs is not None:  # the fingerprint a client would pin
+            pin = transport.certs.sha256.upper()
+            assert f"TLS, certificate SHA-256 {':'.join(re.findall('..', pin))};" in line, line
+        else:
+            assert "(plain TCP;" in line, line
         yield found.group(1), int(found.group(2))
     finally:
         proc.terminate()
         proc.wait(10)
 
 
-def test_fifty_clients_churn_while_a_follower_keeps_30_hz(server_process: tuple[str, int]) -> None:
+def test_fifty_clients_churn_while_a_follower_keeps_30_hz(
+    server_process: tuple[str, int], transport: Transport
+) -> None:
     host, port = server_process
+    tls = transport.client()
     duration = 3.0
 
     async def churner(k: int, stop_at: float) -> int:
         rng = np.random.default_rng(k)
         cycles = 0
         while time.monotonic() < stop_at:
-            reader, writer = await asyncio.open_connection(host, port)
+            reader, writer = await transport.open((host, port))
             subscribed = k % 2 == 1
             writer.write(P.encode(P.hello_message(subscribe=("state",) if subscribed else ())))
             end = time.monotonic() + rng.uniform(0.1, 0.6)
@@ -469,7 +506,7 @@ def test_fifty_clients_churn_while_a_follower_keeps_30_hz(server_process: tuple[
         return cycles
 
     async def follower(stop_at: float) -> list[float]:
-        client = await TeleClient.connect(host, port, role="observer", name="follower")
+        client = await TeleClient.connect(host, port, role="observer", name="follower", tls=tls)
         times = []
         try:
             while time.monotonic() < stop_at:
@@ -483,7 +520,7 @@ def test_fifty_clients_churn_while_a_follower_keeps_30_hz(server_process: tuple[
     async def main() -> tuple[list[float], list[int], dict[str, Any]]:
         stop_at = time.monotonic() + duration
         results = await asyncio.gather(follower(stop_at), *(churner(k, stop_at) for k in range(50)))
-        probe = await TeleClient.connect(host, port)
+        probe = await TeleClient.connect(host, port, tls=tls)
         state = await recv(probe.reader, "state")
         await probe.close()
         return results[0], list(results[1:]), state

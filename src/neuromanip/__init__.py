@@ -13,7 +13,7 @@ import lazy_loader as lazy
 
 from neuromanip._after_import import after_import
 
-__version__ = "0.1.0"
+__version__ = "0.1.0"  # the one place the version is written (pyproject.toml reads it)
 
 
 def _register_envs(_gymnasium: ModuleType) -> None:

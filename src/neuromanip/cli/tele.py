@@ -3,7 +3,8 @@
     neuromanip tele --local --scale quick --out DIR     the reproduce sessions (demo glove)
     neuromanip tele --local --scenario FILE --out DIR   replay a glove CSV headless, results.json
     neuromanip tele --local                             server + browser viewer in one process
-    neuromanip tele serve --host 127.0.0.1 --port P     the slave server (--token off loopback)
+    neuromanip tele serve --host 127.0.0.1 --port P     the slave server (off loopback:
+        --token T --tls-cert CERT.pem --tls-key KEY.pem)
     neuromanip tele view --connect HOST:P               the browser viewer of a remote server
     neuromanip tele demo-scenario FILE                  write the scripted operator session
 
@@ -270,16 +271,24 @@ def tele_serve(
     controller_state: ControllerStateOption = None,
     feedback: FeedbackOption = SlaveConfig.feedback,
     min_move_interval_s: MoveIntervalOption = PWMAdapterConfig.min_interval_s,
+    tls_cert: Annotated[Path | None, typer.Option(help=doc_of(ServerConfig, "tls_cert"))] = None,
+    tls_key: Annotated[Path | None, typer.Option(help=doc_of(ServerConfig, "tls_key"))] = None,
 ) -> None:
-    """Run the slave server: SMA hand simulation, controller and camera, over TCP."""
-    from neuromanip.tele.server import TeleServer
+    """Run the slave server: SMA hand simulation, controller and camera, over TCP (TLS with
+    --tls-cert; required, with --token, off loopback)."""
+    from neuromanip.tele.server import TeleServer, certificate_sha256
 
     _one_torch_thread()
     with user_errors():
         config = ServerConfig(
             host=host, port=port, token=token, publish_hz=publish_hz, max_clients=max_clients,
             max_message_bytes=max_message_bytes,
+            tls_cert=str(tls_cert) if tls_cert is not None else None,
+            tls_key=str(tls_key) if tls_key is not None else None,
         )  # fmt: skip
+        transport = "plain TCP"
+        if config.tls_cert is not None:
+            transport = f"TLS, certificate SHA-256 {certificate_sha256(config.tls_cert)}"
         slave = SlaveConfig(
             camera_hz=camera_hz,
             ambient_c=ambient_c,
@@ -294,8 +303,8 @@ def tele_serve(
             stop = asyncio.Event()
             await server.start()
             typer.echo(
-                f"tele server on {server.address[0]}:{server.address[1]} "
-                f"({'token required' if token else 'no token'}; camera: {server.camera_status}; "
+                f"tele server on {server.address[0]}:{server.address[1]} ({transport}; "
+                f"{'token required' if token else 'no token'}; camera: {server.camera_status}; "
                 f"controller: {server.slave.describe()['controller']}; "
                 f"feedback: {server.slave.feedback.status})",
             )

@@ -15,7 +15,9 @@ import numpy as np
 from gymnasium import spaces
 
 from neuromanip.config import config_hash
+from neuromanip.envs.render import FRAME_PX, caption, check_render_mode
 from neuromanip.errors import UserError
+from neuromanip.sim.gl import check_gl_backend
 from neuromanip.sim.grasp.hand import (
     CURL_SAMPLES,
     HOLD_SAMPLES,
@@ -31,6 +33,8 @@ from neuromanip.sim.grasp.hand import (
 from neuromanip.sim.grasp.objects import TEST_OBJECTS, TRAINING_OBJECTS, ObjectSpec
 from neuromanip.sim.grasp.tactile import COUNTS_MAX, N_SENSORS, TactileConfig
 
+import mujoco  # isort: skip  (after the EGL choice made by neuromanip.sim.gl)
+
 HAND_FIELDS = tuple(f.name for f in dataclasses.fields(GraspHandConfig))
 TACTILE_FIELDS = tuple(f.name for f in dataclasses.fields(TactileConfig))
 OBS_DIM = 2 + N_SENSORS
@@ -38,6 +42,9 @@ OBS_DIM = 2 + N_SENSORS
 _PHYSICS: dict[tuple[Any, ...], RawTrace] = {}
 """Noise-free traces by (hand, object, protocol, action, placement): MuJoCo is
 deterministic, so each is simulated once per process and re-sensed with fresh noise."""
+_POSES: dict[tuple[Any, ...], tuple[np.ndarray, np.ndarray]] = {}
+"""The hand's ``qpos`` and the fixture's ``mocap_pos`` at the end of each trace in
+``_PHYSICS``, by the same key: what ``render`` shows."""
 _HANDS: dict[str, GraspHand] = {}
 
 
@@ -79,15 +86,24 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
 
     ## Arguments
     ``objects`` ("train", "test" or "all"), ``session_grasps``, ``placements`` (number of
-    placement offsets per object; 1 = the nominal placement only), ``reward``, and any
-    field of ``GraspHandConfig`` or ``TactileConfig`` by name.
+    placement offsets per object; 1 = the nominal placement only), ``reward``,
+    ``render_mode`` (None or ``"rgb_array"``), and any field of ``GraspHandConfig`` or
+    ``TactileConfig`` by name.
+
+    ## Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns a 480 × 480 RGB frame (uint8) from
+    the hand model's front camera (MuJoCo's offscreen renderer): after ``reset`` the hand
+    at the end of the presented object's curling experiment, after ``step`` the hand and
+    object at the end of that grasp (a slipped object has fallen out of view), captioned
+    with the object, the action and the outcome. ``render_fps`` is 2: two grasps a second
+    of video.
 
     The physics of each (object, protocol, action, placement) is simulated once per
     process (MuJoCo is deterministic) and re-read through the sensor model with noise
     from ``self.np_random`` at every step.
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 7}  # noqa: RUF012
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
 
     def __init__(
         self,
@@ -95,14 +111,16 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
         session_grasps: int = 60,
         placements: int = 1,
         reward: Literal["paper", "success"] = "paper",
+        render_mode: str | None = None,
         **options: Any,
     ) -> None:
+        self.render_mode = check_render_mode("Grasp-v0", render_mode)
         allowed = set(HAND_FIELDS) | set(TACTILE_FIELDS)
         unknown = sorted(set(options) - allowed)
         if unknown:
             raise UserError(
                 f"Grasp-v0: unknown option(s) {', '.join(unknown)}; valid options are objects, "
-                f"session_grasps, placements, reward, {', '.join(sorted(allowed))}"
+                f"session_grasps, placements, reward, render_mode, {', '.join(sorted(allowed))}"
             )
         choices = {
             "train": TRAINING_OBJECTS,
@@ -134,6 +152,9 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
         self._object = 0
         self._placement = 0
         self._grasps = 0
+        self._shown: tuple[tuple[Any, ...], list[str]] | None = None
+        self._renderer: Any = None
+        self._render_data: Any = None
 
     # --- physics (cached) --------------------------------------------------------------
     def _offset(self, placement: int) -> tuple[float, float, float]:
@@ -141,15 +162,19 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
             return (0.0, 0.0, 0.0)
         return self.hand.draw_offset(np.random.default_rng([7, placement]))
 
+    def _trace_key(self, protocol: str, obj: int, placement: int, action: int) -> tuple[Any, ...]:
+        return (self._key, config_hash(self.objects[obj]), protocol, action, placement)
+
     def _trace(self, protocol: str, obj: int, placement: int, action: int = -1) -> RawTrace:
         spec = self.objects[obj]
-        key = (self._key, config_hash(spec), protocol, action, placement)
+        key = self._trace_key(protocol, obj, placement, action)
         if key not in _PHYSICS:
             offset = self._offset(placement)
             if protocol == "curl":
                 _PHYSICS[key] = self.hand.curl(spec, offset_m=offset)
             else:
                 _PHYSICS[key] = self.hand.grasp(spec, action, offset_m=offset)
+            _POSES[key] = (self.hand.data.qpos.copy(), self.hand.data.mocap_pos.copy())
         return _PHYSICS[key]
 
     def _present(self) -> np.ndarray:
@@ -158,6 +183,11 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
         self._placement = int(self.np_random.integers(self.placements))
         sensed = sense(
             self._trace("curl", self._object, self._placement), self.tactile, self.np_random
+        )
+        name = self.objects[self._object].name
+        self._shown = (
+            self._trace_key("curl", self._object, self._placement, -1),
+            [f"{name}: curling experiment"],
         )
         features = curl_features(sensed)
         end_of_hold = CURL_SAMPLES + HOLD_SAMPLES
@@ -208,6 +238,39 @@ class GraspEnv(gym.Env[np.ndarray, np.int64]):
         }
         self._grasps += 1
         truncated = self._grasps >= self.session_grasps
+        grasped = self._trace_key("grasp", self._object, self._placement, a)
         obs = self._present()
+        outcome = "slipped" if slipped else "held"
+        self._shown = (
+            grasped,
+            [f"{spec.name}: grasp {a}", f"{outcome}{', crushed' if crushed else ''}"],
+        )
         info["next_object"] = self.objects[self._object].name
         return obs, reward, False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (480, 480, 3), uint8, of the last grasp (or, after ``reset``, of the
+        presented object's curling experiment) from the front camera; None without a mode."""
+        if self.render_mode != "rgb_array":
+            return None
+        model = self.hand.model
+        if self._renderer is None:
+            check_gl_backend()
+            self._renderer = mujoco.Renderer(model, height=FRAME_PX, width=FRAME_PX)
+            self._render_data = mujoco.MjData(model)
+        data = self._render_data
+        lines: list[str] = []
+        if self._shown is not None:
+            key, lines = self._shown
+            data.qpos[:], data.mocap_pos[:] = _POSES[key]
+        mujoco.mj_forward(model, data)
+        self._renderer.update_scene(data, camera="front")
+        frame = np.asarray(self._renderer.render(), dtype=np.uint8)
+        return caption(frame, lines, color=(255, 255, 255))
+
+    def close(self) -> None:
+        """Release the renderer (safe to call twice)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+            self._render_data = None

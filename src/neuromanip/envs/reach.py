@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from neuromanip.envs.render import check_render_mode, planar_arm_frame, render_metadata
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
 
@@ -41,12 +42,28 @@ class ReachPlanarEnv(gym.Env[np.ndarray, np.ndarray]):
     ## Episode end
     Truncated after 60 control steps of 50 ms; never terminated early. ``info`` carries
     ``distance_m`` and, at the end, ``is_success`` (final reward ≥ 0.9).
+
+    ## Rendering
+    ``render_mode="rgb_array"``: ``render()`` returns a 480 × 480 RGB frame (uint8) drawn
+    with OpenCV: links, joints, fingertip, the goal and its success radius
+    (``envs.render.planar_arm_frame``), one frame per control step (20 fps).
+
+    ## Arguments
+    ``n_joints`` (2–7), ``render_mode`` (None or ``"rgb_array"``), and any field of
+    ``ArmConfig`` by name.
+
+    A vector form over the same batched simulator: ``gymnasium.make_vec(
+    "neuromanip/ReachPlanar-v0", num_envs=N)`` (``envs.reach_vector.ReachPlanarVectorEnv``).
     """
 
-    metadata: dict[str, Any] = {"render_modes": [], "render_fps": 20}  # noqa: RUF012
+    # render_fps: one frame per 50 ms control cycle; an instance's own control_dt_s sets
+    # its metadata. Not a ClassVar: gymnasium.Env declares metadata per instance.
+    metadata: dict[str, Any] = render_metadata(0.05)
 
-    def __init__(self, n_joints: int = 3, **arm: Any) -> None:
+    def __init__(self, n_joints: int = 3, render_mode: str | None = None, **arm: Any) -> None:
+        self.render_mode = check_render_mode("ReachPlanar", render_mode)
         self.config = ArmConfig(n_joints=n_joints, **arm)
+        self.metadata = render_metadata(self.config.control_dt_s)
         self.arm = PlanarArmBatch(self.config, batch=1)
         self.observation_space = observation_space(self.config)
         self.action_space = spaces.MultiDiscrete([3] * n_joints)
@@ -74,6 +91,16 @@ class ReachPlanarEnv(gym.Env[np.ndarray, np.ndarray]):
         if truncated:
             info["is_success"] = reward >= self.config.success_reward
         return self._obs(), reward, False, truncated, info
+
+    def render(self) -> np.ndarray | None:
+        """An RGB frame (480, 480, 3), uint8, of the arm and its goal; None without a mode."""
+        if self.render_mode != "rgb_array":
+            return None
+        step = f"step {int(self.arm.steps[0])}/{self.config.max_steps}"
+        distance = f"distance {float(self.arm.distance_m()[0]):.3f} m"
+        return planar_arm_frame(
+            self.config, self.arm.angle_rad[0], self.arm.goal_m[0], text=[step, distance]
+        )
 
 
 class FlattenReachActions(gym.ActionWrapper[np.ndarray, int, np.ndarray]):

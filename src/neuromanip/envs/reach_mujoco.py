@@ -17,6 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from neuromanip.envs.reach import observation_space
+from neuromanip.envs.render import check_render_mode, render_metadata
 from neuromanip.errors import UserError
 from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.sim.mujoco_arm import MuJoCoArm, MuJoCoArmConfig
@@ -76,18 +77,15 @@ class ReachPlanarMuJoCoEnv(gym.Env[np.ndarray, np.ndarray]):
     ``ArmConfig`` or ``MuJoCoArmConfig`` by name.
     """
 
-    # render_fps: one frame per 50 ms control cycle (the default control_dt_s). Not a
-    # ClassVar: gymnasium.Env declares metadata as an instance attribute (mypy would object).
-    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 20}  # noqa: RUF012
+    # render_fps: one frame per 50 ms control cycle (the default control_dt_s; an instance's
+    # own control_dt_s sets its metadata). Not a ClassVar: gymnasium.Env declares metadata
+    # as an instance attribute (mypy would object).
+    metadata: dict[str, Any] = render_metadata(0.05)
 
     def __init__(self, n_joints: int = 3, render_mode: str | None = None, **options: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise UserError(
-                f"ReachPlanarMuJoCo: render_mode={render_mode!r} is not allowed; "
-                "choose None or 'rgb_array'"
-            )
+        self.render_mode = check_render_mode("ReachPlanarMuJoCo", render_mode)
         self.config, self.mj_config = split_options(n_joints, options)
-        self.render_mode = render_mode
+        self.metadata = render_metadata(self.config.control_dt_s)
         self.arm = MuJoCoArm(self.config, self.mj_config)
         self.observation_space = observation_space(self.config)
         self.action_space = spaces.MultiDiscrete([3] * n_joints)

@@ -8,6 +8,7 @@ ENV_IDS: tuple[str, ...] = (
     "neuromanip/ReachPlanar-v0",
     "neuromanip/ReachPlanarMuJoCo-v0",
     "neuromanip/Grasp-v0",
+    "neuromanip/SMAHand-v0",
 )
 
 
@@ -19,6 +20,8 @@ def register_envs() -> None:
         gym.register(
             id="neuromanip/ReachPlanar-v0",
             entry_point="neuromanip.envs.reach:ReachPlanarEnv",
+            # make_vec builds the native batched env (envs.reach_vector) by default
+            vector_entry_point="neuromanip.envs.reach_vector:ReachPlanarVectorEnv",
             max_episode_steps=None,
         )
     if "neuromanip/ReachPlanarMuJoCo-v0" not in gym.registry:
@@ -33,5 +36,13 @@ def register_envs() -> None:
         gym.register(
             id="neuromanip/Grasp-v0",
             entry_point="neuromanip.envs.grasp:GraspEnv",
+            max_episode_steps=None,
+        )
+    if "neuromanip/SMAHand-v0" not in gym.registry:
+        # make_vec builds the batched hands (envs.sma_hand_batch) by default
+        gym.register(
+            id="neuromanip/SMAHand-v0",
+            entry_point="neuromanip.envs.sma_hand:SMAHandEnv",
+            vector_entry_point="neuromanip.envs.sma_hand_batch:SMAHandVectorEnv",
             max_episode_steps=None,
         )

@@ -1,5 +1,5 @@
 """Reinforcement learning: DQN with factored heads, validation test, saving and loading
-policies; ``DQNConfig`` lives in ``rl.config`` (light)."""
+policies of every learner (``load_policy``); ``DQNConfig`` lives in ``rl.config`` (light)."""
 
 import lazy_loader as lazy
 
@@ -8,7 +8,16 @@ __getattr__, __dir__, __all__ = lazy.attach(
     submod_attrs={
         "config": ["DQNConfig"],
         "dqn": ["EnsembleDQN"],
-        "policy": ["load_network", "load_policy", "save_policy"],
+        "grasp_policy": ["GraspPolicy", "load_grasp_policy", "save_grasp_policy"],
+        "kinds": ["POLICY_KINDS"],
+        "policy": [
+            "checkpoint_kind",
+            "load_network",
+            "load_policy",
+            "load_reach_policy",
+            "save_policy",
+        ],
+        "sma_policy": ["SMAControllerPolicy", "load_sma_policy"],
         "replay": ["EnsembleReplay"],
         "validation": ["passes", "required_successes"],
     },

@@ -13,8 +13,10 @@ import lazy_loader as lazy
 __getattr__, __dir__, __all__ = lazy.attach(
     __name__,
     submod_attrs={
-        "client": ["TeleClient", "parse_address"],
+        "client": ["PinMismatchError", "TeleClient", "client_tls_context", "parse_address"],
         "config": [
+            "ClientTLSConfig",
+            "normalise_pin",
             "PWMAdapterConfig",
             "ServerConfig",
             "SlaveConfig",
@@ -25,7 +27,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
         "feedback": ["CameraFeedback", "TruthFeedback"],
         "glove": ["GloveRecording", "read_glove_csv", "write_glove_csv", "demo_recording"],
         "protocol": ["SCHEMA_VERSION", "ProtocolError"],
-        "server": ["ServerThread", "TeleServer"],
+        "server": ["ServerThread", "TeleServer", "certificate_sha256", "server_tls_context"],
         "slave": ["DutyController", "PIConfig", "PIDutyController", "SlaveHand"],
         "viewer": ["HandViewer", "ViewerSession"],
     },

@@ -1,15 +1,59 @@
-"""An asyncio client of the slave server (operators, viewers, the study, benchmarks)."""
+"""An asyncio client of the slave server (operators, viewers, the study, benchmarks).
+
+Over TLS (``tls=ClientTLSConfig(...)``) the client checks the server before it sends
+anything, its token included: the certificate chain against a CA file (or the system's
+CAs) and the name connected to, and/or the certificate's SHA-256 fingerprint against a pin.
+"""
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import hashlib
+import hmac
+import ssl
 import time
 from collections.abc import Mapping
 from typing import Any
 
 from neuromanip.errors import UserError
 from neuromanip.tele import protocol as P
+from neuromanip.tele.config import ClientTLSConfig
+
+
+class PinMismatchError(ssl.SSLCertVerificationError):
+    """The server's certificate is not the pinned one (nothing was sent to it)."""
+
+
+def client_tls_context(tls: ClientTLSConfig) -> ssl.SSLContext:
+    """The client's TLS context (TLS 1.2 or newer): the chain and name checked against
+    ``ca_file`` (or the system's CAs); with a pin and no CA file, no chain check (the pin,
+    checked after the handshake, decides). ``UserError`` naming ``ca_file`` if unreadable."""
+    if tls.pin_sha256 is not None and tls.ca_file is None:
+        context = ssl.SSLContext(ssl.PROTOCOL_TLS_CLIENT)
+        context.check_hostname = False
+        context.verify_mode = ssl.CERT_NONE
+    else:
+        try:
+            context = ssl.create_default_context(cafile=tls.ca_file)
+        except (OSError, ssl.SSLError) as exc:
+            reason = exc.strerror or exc
+            raise UserError(
+                f"ca_file (--tls-ca) {tls.ca_file!r}: cannot load it: {reason}"
+            ) from None
+    context.minimum_version = ssl.TLSVersion.TLSv1_2
+    return context
+
+
+def check_pin(writer: asyncio.StreamWriter, pin_sha256: str) -> None:
+    """``PinMismatchError`` unless the peer's certificate has the SHA-256 ``pin_sha256``."""
+    ssl_object = writer.get_extra_info("ssl_object")
+    der = ssl_object.getpeercert(binary_form=True) if ssl_object is not None else None
+    got = hashlib.sha256(der).hexdigest() if der else "none"
+    if not hmac.compare_digest(got, pin_sha256):
+        raise PinMismatchError(
+            f"the server's certificate (SHA-256 {got}) is not the pinned one ({pin_sha256})"
+        )
 
 
 def parse_address(text: str) -> tuple[str, int]:
@@ -53,11 +97,25 @@ class TeleClient:
         max_hz: float | None = None,
         timeout_s: float = 10.0,
         max_bytes: int = P.DEFAULT_MAX_SERVER_MESSAGE_BYTES,
+        tls: ClientTLSConfig | None = None,
     ) -> TeleClient:
-        """Connect, say hello and wait for ``welcome``; ``P.ProtocolError`` if refused."""
+        """Connect (over TLS with ``tls``: the server is checked first), say hello and wait
+        for ``welcome``; ``P.ProtocolError`` if refused, ``ssl.SSLCertVerificationError``
+        (``PinMismatchError`` for a wrong pin) if the server's certificate is not trusted."""
+        options: dict[str, Any] = {}
+        if tls is not None:
+            options.update(ssl=client_tls_context(tls), ssl_handshake_timeout=timeout_s)
+            if tls.server_name is not None:
+                options.update(server_hostname=tls.server_name)
         reader, writer = await asyncio.wait_for(
-            asyncio.open_connection(host, port, limit=max_bytes + 16), timeout_s
+            asyncio.open_connection(host, port, limit=max_bytes + 16, **options), timeout_s
         )
+        if tls is not None and tls.pin_sha256 is not None:
+            try:
+                check_pin(writer, tls.pin_sha256)
+            except PinMismatchError:
+                writer.transport.abort()  # not even a bye to a server we do not trust
+                raise
         client = cls(reader, writer, max_bytes=max_bytes)
         try:
             await client.send(

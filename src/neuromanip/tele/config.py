@@ -56,9 +56,11 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def check_bind(host: str, token: str | None) -> None:
-    """``UserError`` unless the server may listen on ``host`` with ``token``: off loopback a
-    token of at least ``MIN_TOKEN_CHARS`` characters is required."""
+def check_bind(host: str, token: str | None, *, tls: bool = False) -> None:
+    """``UserError`` unless the server may listen on ``host`` with ``token`` and (``tls``)
+    a certificate: off loopback both a token of at least ``MIN_TOKEN_CHARS`` characters and
+    TLS are required, so that neither the token nor a command crosses the network in clear.
+    """
     if token is not None and len(token) < MIN_TOKEN_CHARS:
         raise UserError(
             f"--token must have at least {MIN_TOKEN_CHARS} characters "
@@ -66,20 +68,50 @@ def check_bind(host: str, token: str | None) -> None:
         )
     if token is not None and len(token) > P.MAX_TOKEN_CHARS:
         raise UserError(f"--token must have at most {P.MAX_TOKEN_CHARS} characters")
-    if not is_loopback(host) and token is None:
+    if is_loopback(host) or (token is not None and tls):
+        return
+    missing = " and ".join(
+        name
+        for name, absent in (("--token", token is None), ("TLS (--tls-cert, --tls-key)", not tls))
+        if absent
+    )
+    raise UserError(
+        f"--host {host!r} is not a loopback address: listening there requires {missing} "
+        "(clients must present the token, and TLS keeps it and every command from crossing "
+        "the network in clear); without them use --host 127.0.0.1"
+    )
+
+
+def normalise_pin(pin: str) -> str:
+    """A SHA-256 certificate fingerprint as 64 lower-case hex digits (colons and spaces
+    dropped); ``UserError`` naming ``pin_sha256`` (``--tls-pin``) if it is not one."""
+    digits = pin.replace(":", "").replace(" ", "").lower()
+    if len(digits) != 64 or any(c not in "0123456789abcdef" for c in digits):
         raise UserError(
-            f"--host {host!r} is not a loopback address: listening there requires --token "
-            "(clients must present it); without a token use --host 127.0.0.1"
+            f"pin_sha256 (--tls-pin) {pin!r} is not a SHA-256 fingerprint (64 hex digits, "
+            "colons allowed; the server prints it at start, or: openssl x509 -noout "
+            "-fingerprint -sha256 -in F)"
         )
+    return digits
 
 
 @dataclasses.dataclass(frozen=True)
 class ServerConfig(Knobs):
     """Where the slave server listens and how it treats clients."""
 
-    host: str = knob("127.0.0.1", "address to listen on; off loopback a --token is required")
+    host: str = knob(
+        "127.0.0.1", "address to listen on; off loopback a --token and TLS are required"
+    )
     port: int = knob(8765, "TCP port (0: any free port)", range=(0, 65535))
     token: str | None = knob(None, "shared secret clients must present (required off loopback)")
+    tls_cert: str | None = knob(
+        None,
+        "PEM certificate (chain) file: serve TLS with it (required off loopback); clients "
+        "verify it against their CA file or pin its SHA-256 fingerprint",
+    )
+    tls_key: str | None = knob(
+        None, "PEM private key file of tls_cert (none: the key is in the tls_cert file)"
+    )
     publish_hz: float = knob(
         200.0,
         "state messages per second (Hz); a client may ask for fewer (hello max_hz). 200 Hz "
@@ -107,7 +139,10 @@ class ServerConfig(Knobs):
         20, "malformed messages before the connection is closed", range=(1, 1e9)
     )
     handshake_timeout_s: float = knob(
-        5.0, "time a new connection has to send hello (s)", range=(0.05, 600.0)
+        5.0,
+        "time a new connection has to send hello (s); over TLS also the time it has to "
+        "complete the TLS handshake before that",
+        range=(0.05, 600.0),
     )
     max_send_buffer_bytes: int = knob(
         256 * 1024,
@@ -115,9 +150,41 @@ class ServerConfig(Knobs):
         range=(1024, 1 << 30),
     )
 
+    @property
+    def tls(self) -> bool:
+        """True when the server speaks TLS (a certificate is given)."""
+        return self.tls_cert is not None
+
     def check(self) -> None:
-        """Off loopback a token is required (``check_bind``)."""
-        check_bind(self.host, self.token)
+        """A key only with a certificate; off loopback a token and TLS (``check_bind``)."""
+        if self.tls_key is not None and self.tls_cert is None:
+            raise UserError("--tls-key needs --tls-cert (the certificate the key belongs to)")
+        check_bind(self.host, self.token, tls=self.tls)
+
+
+@dataclasses.dataclass(frozen=True)
+class ClientTLSConfig(Knobs):
+    """How a client checks the server's TLS certificate before it sends anything (its token
+    included): against a CA file (or the system's CAs), by a pinned fingerprint, or both."""
+
+    ca_file: str | None = knob(
+        None,
+        "PEM file of the CA(s) that signed the server's certificate, or the server's "
+        "self-signed certificate itself (none: the system's CAs, unless pin_sha256 is given)",
+    )
+    pin_sha256: str | None = knob(
+        None,
+        "SHA-256 fingerprint of the server's certificate (hex, colons allowed): exactly that "
+        "certificate is accepted; without ca_file no CA or name check is made",
+    )
+    server_name: str | None = knob(
+        None, "name the certificate must carry (none: the host connected to)"
+    )
+
+    def __post_init__(self) -> None:
+        if self.pin_sha256 is not None:
+            object.__setattr__(self, "pin_sha256", normalise_pin(self.pin_sha256))
+        super().__post_init__()
 
 
 @dataclasses.dataclass(frozen=True)

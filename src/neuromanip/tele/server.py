@@ -10,24 +10,30 @@ exceeds ``max_send_buffer_bytes`` misses state messages until it catches up, and
 ``4 ×`` that is disconnected, so a stalled or hostile client cannot slow the others.
 
 Security: the server listens on loopback by default; any other address needs a token,
-which every client must then present in its ``hello`` (compared in constant time). Nothing
-a client sends is evaluated or unpickled: frames are length-checked before they are read,
-parsed as strict JSON and checked field by field.
+which every client must then present in its ``hello`` (compared in constant time), and TLS
+(``ServerConfig.tls_cert``/``tls_key``), so that the token and the commands are encrypted
+and a client can check whom it talks to (``client.ClientTLSConfig``: a CA file or a pinned
+fingerprint). Nothing a client sends is evaluated or unpickled: frames are length-checked
+before they are read, parsed as strict JSON and checked field by field.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
+import hashlib
 import hmac
 import json
 import logging
 import math
+import ssl
 import threading
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
+from neuromanip.errors import UserError
 from neuromanip.tele import protocol as P
 from neuromanip.tele.config import MIN_TOKEN_CHARS as MIN_TOKEN_CHARS
 from neuromanip.tele.config import ServerConfig as ServerConfig
@@ -39,6 +45,39 @@ from neuromanip.tele.slave import CameraFeed, SlaveHand, open_camera
 log = logging.getLogger(__name__)
 
 SIM_SLICE_S = 0.002  # simulated time between two chances for the readers to run (s)
+
+
+def server_tls_context(config: ServerConfig) -> ssl.SSLContext | None:
+    """The server's TLS context (TLS 1.2 or newer) from ``tls_cert``/``tls_key``; None
+    without a certificate; ``UserError`` naming the options if they cannot be loaded."""
+    if config.tls_cert is None:
+        return None
+    context = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+    context.minimum_version = ssl.TLSVersion.TLSv1_2
+    try:
+        context.load_cert_chain(config.tls_cert, config.tls_key)
+    except (OSError, ssl.SSLError) as exc:
+        files = f"--tls-cert {config.tls_cert!r}"
+        if config.tls_key is not None:
+            files += f" / --tls-key {config.tls_key!r}"
+        reason = exc.strerror or exc
+        raise UserError(f"{files}: cannot load the certificate and its key: {reason}") from None
+    return context
+
+
+def certificate_sha256(path: str) -> str:
+    """SHA-256 fingerprint (hex pairs joined by colons) of the first certificate in a PEM
+    file: what a client pins (``ClientTLSConfig.pin_sha256``, ``--tls-pin``)."""
+    try:
+        text = Path(path).read_text(encoding="ascii", errors="replace")
+    except OSError as exc:
+        raise UserError(f"--tls-cert {path!r}: cannot read it: {exc.strerror}") from None
+    start = text.find("-----BEGIN CERTIFICATE-----")
+    end = text.find("-----END CERTIFICATE-----", start)
+    if start < 0 or end < 0:
+        raise UserError(f"--tls-cert {path!r} holds no PEM certificate")
+    der = ssl.PEM_cert_to_DER_cert(text[start : end + len("-----END CERTIFICATE-----")])
+    return ":".join(f"{b:02X}" for b in hashlib.sha256(der).digest())
 
 
 class _Client:
@@ -117,7 +156,9 @@ class TeleServer:
 
     # ------------------------------------------------------------------ lifecycle
     async def start(self) -> None:
-        """Open the camera (if asked), bind and start publishing."""
+        """Load the TLS certificate (if given), open the camera (if asked), bind and start
+        publishing."""
+        tls = server_tls_context(self.config)
         if self.slave.config.camera_hz > 0:
             self.camera, self.camera_status = await asyncio.get_running_loop().run_in_executor(
                 None, open_camera
@@ -125,14 +166,19 @@ class TeleServer:
             if self.camera is None:
                 log.warning("%s", self.camera_status)
         self._server = await asyncio.start_server(
-            self._handle, self.config.host, self.config.port, limit=64 * 1024
+            self._handle,
+            self.config.host,
+            self.config.port,
+            limit=64 * 1024,
+            ssl=tls,
+            ssl_handshake_timeout=self.config.handshake_timeout_s if tls else None,
         )
         sock = self._server.sockets[0].getsockname()
         self.address = (str(sock[0]), int(sock[1]))
         publisher = asyncio.create_task(self._publish_loop(), name="tele-publish")
         publisher.add_done_callback(self._publisher_done)
         self._tasks.append(publisher)
-        log.info("tele server on %s:%d", *self.address)
+        log.info("tele server on %s:%d%s", *self.address, " (TLS)" if tls else "")
 
     @staticmethod
     def _publisher_done(task: asyncio.Task[None]) -> None:

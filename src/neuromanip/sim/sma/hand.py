@@ -315,6 +315,12 @@ class SMAHand:
         self.tension_n, self.time_s = tension, time_s
         return theta[:, : self.n_actuators].copy()
 
+    def kernel_constants(self) -> tuple[FloatArray, NDArray[np.int64], TendonConstants]:
+        """The joint table, the distal-pair index and the tendon constants that
+        ``hand_kernels.advance_kernel`` takes after the state arrays: for a caller that fuses
+        the kernel into its own compiled step on this hand's state (``envs.sma_hand``)."""
+        return self._joints, self._pair_pulled, self._tendon
+
     def get_state(self) -> dict[str, FloatArray]:
         """A copy of the complete state (arrays only: fits a safetensors checkpoint)."""
         state = {f"wire.{k}": v for k, v in self.wires.get_state().items()}

@@ -18,6 +18,8 @@ import numpy as np
 import torch
 
 from neuromanip.nets.competitive import CompetitiveConfig, CompetitiveLayer
+from neuromanip.nets.rpn import ClassifiedRPN, MultiLayerRPN
+from neuromanip.rl.grasp_policy import save_grasp_policy
 from neuromanip.runs import load_checkpoint, save_checkpoint
 from neuromanip.sim.grasp.tactile import SAMPLE_PERIOD_S, TactileConfig
 from neuromanip.studies.grasp.config import GraspStudyConfig
@@ -57,6 +59,11 @@ class HardnessNetwork:
             {"object_class": self.object_class.tolist()},
             kind=HARDNESS_KIND,
         )
+
+    def save_policy(self, path: Path, rpn: ClassifiedRPN | MultiLayerRPN) -> None:
+        """Write the layer with a grasping action network as a ``grasp-policy`` checkpoint
+        (``rl.policy.load_policy`` makes it a Grasp-v0 policy)."""
+        save_grasp_policy(path, self.layer, rpn)
 
     @classmethod
     def load(cls, path: Path) -> HardnessNetwork:
