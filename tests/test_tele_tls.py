@@ -378,3 +378,29 @@ def test_certificate_helpers_report_what_is_wrong(tmp_path: Path) -> None:
         certificate_sha256(str(text_file))
     with pytest.raises(UserError, match="cannot read"):
         certificate_sha256(str(tmp_path / "missing.pem"))
+
+
+def test_the_browser_viewer_connects_over_tls_by_pin(certs: Certificates) -> None:
+    """`tele view --tls-pin`: the viewer's session reaches a TLS server and shows its
+    states; a wrong pin never connects."""
+    import time
+
+    from neuromanip.tele.config import ClientTLSConfig
+    from neuromanip.tele.server import ServerThread
+    from neuromanip.tele.slave import SlaveConfig
+    from neuromanip.tele.viewer import HandViewer, ViewerSession
+
+    config = ServerConfig(port=0, tls_cert=str(certs.cert), tls_key=str(certs.key))
+    with ServerThread(config, slave_config=SlaveConfig(controller="pi")) as server:
+        for pin, expect in ((certs.sha256, True), ("00" * 32, False)):
+            viewer = HandViewer(port=0, plain_lighting=True)
+            tls = ClientTLSConfig(pin_sha256=pin)
+            session = ViewerSession(viewer, *server.address, tls=tls, retry_s=0.2).start()
+            try:
+                deadline = time.monotonic() + (10.0 if expect else 2.0)
+                while time.monotonic() < deadline and session.states == 0:
+                    time.sleep(0.05)
+                assert (session.states > 0) is expect
+            finally:
+                session.stop()
+                viewer.close()

@@ -347,6 +347,16 @@ def tele_view(
     plain_lighting: Annotated[
         bool, typer.Option(help="no environment map: fast under software WebGL")
     ] = False,
+    tls_ca: Annotated[
+        Path | None, typer.Option(help="connect over TLS, checking the server against this CA file")
+    ] = None,
+    tls_pin: Annotated[
+        str | None,
+        typer.Option(help="connect over TLS, accepting exactly this certificate (SHA-256 hex)"),
+    ] = None,
+    tls_server_name: Annotated[
+        str | None, typer.Option(help="the name the server's certificate must carry")
+    ] = None,
 ) -> None:
     """Open the browser viewer of a running slave server (`tele serve`)."""
     from neuromanip.tele.client import parse_address
@@ -364,7 +374,16 @@ def tele_view(
             host=viewer_host, port=viewer_port, show_arm=show_arm, show_grasp=show_grasp,
             plain_lighting=plain_lighting,
         )  # fmt: skip
-        session = ViewerSession(viewer, host, port, token=token, glove=glove).start()
+        tls = None
+        if tls_ca is not None or tls_pin is not None:
+            from neuromanip.tele.config import ClientTLSConfig
+
+            tls = ClientTLSConfig(
+                ca_file=None if tls_ca is None else str(tls_ca),
+                pin_sha256=tls_pin,
+                server_name=tls_server_name,
+            )
+        session = ViewerSession(viewer, host, port, token=token, glove=glove, tls=tls).start()
         typer.echo(f"viewer: http://{viewer_host}:{viewer.port} → {host}:{port} (Ctrl-C to stop)")
         try:
             _wait(duration_s)

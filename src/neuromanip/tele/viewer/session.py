@@ -18,6 +18,7 @@ import numpy as np
 
 from neuromanip.tele import protocol as P
 from neuromanip.tele.client import TeleClient
+from neuromanip.tele.config import ClientTLSConfig
 from neuromanip.tele.viewer.scene import HandViewer
 
 log = logging.getLogger(__name__)
@@ -36,8 +37,10 @@ class ViewerSession:
         token: str | None = None,
         glove: str | None = None,
         retry_s: float = 1.0,
+        tls: ClientTLSConfig | None = None,
     ) -> None:
         self.viewer, self.host, self.port, self.token = viewer, host, port, token
+        self.tls = tls
         self.glove, self.retry_s = glove, retry_s
         self.loop = asyncio.new_event_loop()
         self.connected = threading.Event()
@@ -75,6 +78,7 @@ class ViewerSession:
             try:
                 self.client = await TeleClient.connect(
                     self.host, self.port, token=self.token, subscribe=("state", "image"),
+                    tls=self.tls,
                     name="viewer", max_hz=100.0,
                 )  # fmt: skip
             except (OSError, TimeoutError, P.ProtocolError) as exc:
