@@ -19,13 +19,13 @@ from typing import Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from neuromanip.envs.reach import observation_space
 from neuromanip.envs.render import check_render_mode, planar_arm_frame, render_metadata
+from neuromanip.envs.vector_seeding import SubEnvSeeds
 from neuromanip.errors import UserError
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
@@ -57,7 +57,8 @@ def _check_mask(mask: Any, num_envs: int) -> BoolArray:
     return mask
 
 
-class ReachPlanarVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+# SubEnvSeeds gives per-sub-env generators where VectorEnv has one (hence the ignore).
+class ReachPlanarVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray]):  # type: ignore[misc]
     """``num_envs`` planar arms reaching random goals, stepped as one batch.
 
     Each sub-env is a ``ReachPlanarEnv`` (same spaces, reward, 60-step truncation and info
@@ -107,31 +108,9 @@ class ReachPlanarVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self.single_action_space = spaces.MultiDiscrete([3] * n_joints)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
-        self._rngs: list[np.random.Generator | None] = [None] * num_envs
-        self._seeds: list[int | None] = [None] * num_envs
+        self._init_seeds(num_envs)
         self._autoreset = np.zeros(num_envs, dtype=np.bool_)
         self._one = np.zeros(num_envs, dtype=np.bool_)  # a one-sub-env mask, kept clear
-
-    # --- seeding -----------------------------------------------------------------------
-    def _rng(self, i: int, seed: int | None = None) -> np.random.Generator:
-        """Sub-env i's generator, reseeded when ``seed`` is given (``Env.reset``'s rule)."""
-        if seed is not None or self._rngs[i] is None:
-            self._rngs[i], self._seeds[i] = seeding.np_random(seed)
-        rng = self._rngs[i]
-        assert rng is not None
-        return rng
-
-    @property  # type: ignore[misc]
-    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
-        """The sub-envs' generators (each made on first use, as ``Env.np_random``); read-only,
-        as in ``SyncVectorEnv``."""
-        return tuple(self._rng(i) for i in range(self.num_envs))
-
-    @property
-    def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]
-        """The sub-envs' seeds (drawn from the OS for a generator made without one)."""
-        self.np_random  # noqa: B018  (makes any missing generator)
-        return tuple(self._seeds)
 
     def _reset_arms(self, envs: NDArray[np.intp], seeds: list[int | None]) -> None:
         """Reset each sub-env of ``envs`` from its own generator, one by one: the draws of

@@ -17,7 +17,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from gymnasium import spaces
-from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
@@ -27,6 +26,7 @@ from neuromanip.envs.sma_hand import DEG, as_actions, observation_space, render_
 from neuromanip.envs.sma_hand_config import env_config
 from neuromanip.envs.sma_hand_kernels import control_step, pack_constants
 from neuromanip.envs.sma_hand_protocol import draw_episode
+from neuromanip.envs.vector_seeding import SubEnvSeeds
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.geometry import passive_pose_rad
 from neuromanip.sim.sma.hand import SMAHand
@@ -50,7 +50,8 @@ def _mask_of(options: dict[str, Any] | None, num_envs: int) -> BoolArray:
     return mask
 
 
-class SMAHandVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
+# SubEnvSeeds gives per-sub-env generators where VectorEnv has one (hence the ignore).
+class SMAHandVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray]):  # type: ignore[misc]
     """``num_envs`` SMA hands tracking references, stepped as one batch.
 
     Each sub-env is an ``SMAHandEnv`` (spaces, reward, truncation and info keys: see its
@@ -117,8 +118,7 @@ class SMAHandVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._drive = np.zeros((2, n_env, n))
         self._out = np.zeros((3, n_env))
         self._rows = np.arange(n_env)
-        self._rngs: list[np.random.Generator | None] = [None] * n_env
-        self._seeds: list[int | None] = [None] * n_env
+        self._init_seeds(n_env)
         self._k = np.zeros(n_env, dtype=np.int64)
         self._ticks = 0
         self._ambient = np.zeros((n_env, 0))  # (num_envs, ticks): each hand's ambient (C)
@@ -130,26 +130,6 @@ class SMAHandVectorEnv(VectorEnv[np.ndarray, np.ndarray, np.ndarray]):
         self._started = False
         self._camera: HandCamera | None = None
         draw_episode(cfg, self.limits_rad, np.random.default_rng(0))  # references in range
-
-    # ------------------------------------------------------------------ seeding
-    def _rng(self, i: int, seed: int | None = None) -> np.random.Generator:
-        """Sub-env i's generator, reseeded when ``seed`` is given (``Env.reset``'s rule)."""
-        if seed is not None or self._rngs[i] is None:
-            self._rngs[i], self._seeds[i] = seeding.np_random(seed)
-        rng = self._rngs[i]
-        assert rng is not None
-        return rng
-
-    @property  # type: ignore[misc]
-    def np_random(self) -> tuple[np.random.Generator, ...]:  # type: ignore[override]
-        """The sub-envs' generators (each made on first use, as ``Env.np_random``)."""
-        return tuple(self._rng(i) for i in range(self.num_envs))
-
-    @property
-    def np_random_seed(self) -> tuple[int | None, ...]:  # type: ignore[override]
-        """The sub-envs' seeds (drawn from the OS for a generator made without one)."""
-        self.np_random  # noqa: B018  (makes any missing generator)
-        return tuple(self._seeds)
 
     # ------------------------------------------------------------------ episodes
     def _reset_hands(self, mask: BoolArray, seeds: list[int | None]) -> None:
