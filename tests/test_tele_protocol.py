@@ -476,6 +476,13 @@ def server_process(transport: Transport) -> Iterator[tuple[str, int]]:
         proc.wait(10)
 
 
+# Over TLS the 50 churning clients' handshakes cost enough CPU that on a loaded or
+# slower 2-core machine the follower's rate dips below 30 Hz (seen at load average 3.5),
+# so that case runs with the slow ones (make test-slow); the TLS hostile-input cases
+# above stay in the default run.
+@pytest.mark.parametrize(
+    "transport", ["tcp", pytest.param("tls", marks=pytest.mark.slow)], indirect=True
+)
 def test_fifty_clients_churn_while_a_follower_keeps_30_hz(
     server_process: tuple[str, int], transport: Transport
 ) -> None:
