@@ -14,7 +14,6 @@ server, the simulator, torch and the viewer are imported inside the commands.
 
 from __future__ import annotations
 
-import asyncio
 import contextlib
 import dataclasses
 import time
@@ -276,6 +275,8 @@ def tele_serve(
 ) -> None:
     """Run the slave server: SMA hand simulation, controller and camera, over TCP (TLS with
     --tls-cert; required, with --token, off loopback)."""
+    import asyncio
+
     from neuromanip.tele.server import TeleServer, certificate_sha256
 
     _one_torch_thread()

@@ -62,14 +62,16 @@ Abuse handling (server side)
 
 from __future__ import annotations
 
-import asyncio
 import dataclasses
 import json
 import math
 import socket
 import struct
 from collections.abc import Mapping
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
+
+if TYPE_CHECKING:  # asyncio costs 35 ms to import; `neuromanip tele --help` needs none
+    import asyncio
 
 SCHEMA_VERSION = 1
 SERVER_NAME = "neuromanip-tele"
