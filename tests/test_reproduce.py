@@ -3,7 +3,6 @@ and the smoke-scale numbers against the snapshot taken before the study layer wa
 reshaped."""
 
 import json
-import platform
 import shutil
 import subprocess
 from pathlib import Path
@@ -16,6 +15,7 @@ from typer.testing import CliRunner
 
 from neuromanip.cli import app
 from neuromanip.executors import LocalExecutor, RayExecutor, make_executor
+from neuromanip.publish import cpu_model
 from neuromanip.reproduce import PARTS, _critical_path_s, parse_only, reproduce
 from neuromanip.runs import load_checkpoint
 from neuromanip.studies.reach import part as reach_part
@@ -54,13 +54,6 @@ def figure_count(out: Path) -> int:
     return sum(len(s["report"]["figures"]) for s in saved)
 
 
-def _cpu_model() -> str:
-    for line in Path("/proc/cpuinfo").read_text().splitlines():
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor()
-
-
 def test_smoke_numbers_are_the_snapshot(smoke_run: Path) -> None:
     """Every results.json number of the smoke run equals the one written before the
     studies became packages (tests/data/smoke_snapshot, main 3f7884a), wall-clock
@@ -68,7 +61,7 @@ def test_smoke_numbers_are_the_snapshot(smoke_run: Path) -> None:
     deterministic on one machine, not across CPUs, so the exact comparison runs on the
     kind of machine that made the snapshot and is skipped elsewhere."""
     made = json.loads((SNAPSHOT / "MACHINE.json").read_text())
-    here = {"cpu_model": _cpu_model(), "numpy": np.__version__, "torch": torch.__version__}
+    here = {"cpu_model": cpu_model(), "numpy": np.__version__, "torch": torch.__version__}
     if any(made[k] != v for k, v in here.items()):
         pytest.skip(f"snapshot made with {made}; here {here}")
     diffs = differences(results_of(SNAPSHOT), results_of(smoke_run))

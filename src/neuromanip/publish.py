@@ -27,7 +27,8 @@ PUBLISHED = "results.json"
 PROVENANCE = "provenance.json"
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
+    """The CPU's model name (what decides whether numbers repeat bit for bit)."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -44,7 +45,7 @@ def provenance(command: str, scale: str) -> dict[str, Any]:
         "scale": scale,
         "neuromanip_version": metadata.version("neuromanip"),
         "written_utc": datetime.now(UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {_cpu_model()}",
+        "machine": f"{platform.machine()}, {os.cpu_count()} CPUs, {cpu_model()}",
         "python": platform.python_version(),
     }
 

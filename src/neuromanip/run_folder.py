@@ -96,7 +96,7 @@ class RunFolder:
             raise UserError(f"--out: {str(folder)!r} exists and is not a folder")
         config_file = folder / config_name
         if config_file.exists() and force:
-            self._clear(config_name)
+            self._clear()
         elif config_file.exists():
             finished = (folder / RESULTS_FILE).exists()
             if not resume:
@@ -122,7 +122,7 @@ class RunFolder:
         atomic_write_json(config_file, self.config_json)
         return False
 
-    def _clear(self, config_name: str) -> None:
+    def _clear(self) -> None:
         """Remove what a previous run wrote (only inside a folder that holds a run)."""
         for child in self.path.iterdir():
             if child.is_dir() and not child.is_symlink():
