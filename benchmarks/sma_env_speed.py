@@ -19,11 +19,12 @@ hands). Rows:
 * ``coarse physics``: ``SMAHandEnv`` with a 2 ms thermal step (``mech_substeps=2``, the
   same 1 ms mechanics): another design, not the default hand; its angle error against
   the 1 ms hand on the same drive is reported beside it;
-* ``proposed kernel``: the hand's kernels with two changes that keep every number (checked
-  here bit for bit): the phase-band cosines skipped where the band is clipped (cos 0 = 1
-  and cos π = −1 exactly) and numba's ``error_model="numpy"`` (no zero-division checks;
-  no divisor can be zero); built from the source text in a temporary folder, timed as a
-  kernel floor. It is a proposal for ``sim/sma``, not used by the env.
+* ``previous kernel``: the hand's kernels without the two changes that made them faster
+  and keep every number (checked here bit for bit): the phase-band cosines skipped where
+  the band is clipped (cos 0 = 1 and cos π = −1 exactly) and numba's
+  ``error_model="numpy"`` (no zero-division checks; every divisor is a checked positive
+  config value); rebuilt from the source text in a temporary folder, timed as a kernel
+  floor beside today's.
 
 Also a breakdown of one env step (profile by subtraction): the compiled call with 0
 physics steps (dispatch and bookkeeping), the 20 physics steps, the rest in Python.
@@ -187,46 +188,36 @@ def kernel_floor(kernel: Any, steps: int) -> Design:
     return hand.reset, run, 1
 
 
-def proposed_kernel(folder: Path) -> Any:
-    """``advance_kernel`` built from the hand's kernel sources with the two proposed
-    changes (module notes), importable from ``folder``."""
-    jit = "import numba\n\n\ndef njit(**kw):\n    return numba.njit(error_model='numpy', **kw)\n"
+def previous_kernel(folder: Path) -> Any:
+    """``advance_kernel`` as it was before the two changes (module notes), rebuilt from the
+    hand's kernel sources with the changes undone, importable from ``folder``."""
     wire = Path(wire_kernels.__file__).read_text()
     hand = Path(hand_kernels.__file__).read_text()
+    clipped = (
+        "    if u <= 0.0:\n        return {lo}, k.{s}_scale * 0.0\n    if u >= 1.0:\n"
+        "        return {hi}, k.{s}_scale * 0.0\n    c = math.cos(math.pi * u)\n"
+    )
+    before = "    c = math.cos(math.pi * min(max(u, 0.0), 1.0))\n"
     edits = {
         "wire": [
-            (
-                "    c = math.cos(math.pi * min(max(u, 0.0), 1.0))\n    return 0.5 + 0.5 * c,",
-                "    if u <= 0.0:\n        return 1.0, k.dg_scale * 0.0\n    if u >= 1.0:\n"
-                "        return 0.0, k.dg_scale * 0.0\n    c = math.cos(math.pi * u)\n"
-                "    return 0.5 + 0.5 * c,",
-            ),
-            (
-                "    c = math.cos(math.pi * min(max(u, 0.0), 1.0))\n    return 0.5 - 0.5 * c,",
-                "    if u <= 0.0:\n        return 0.0, k.dh_scale * 0.0\n    if u >= 1.0:\n"
-                "        return 1.0, k.dh_scale * 0.0\n    c = math.cos(math.pi * u)\n"
-                "    return 0.5 - 0.5 * c,",
-            ),
-            ("from neuromanip.sim.jit import njit\n", jit),
+            (clipped.format(lo="1.0", hi="0.0", s="dg"), before),
+            (clipped.format(lo="0.0", hi="1.0", s="dh"), before),
         ],
-        "hand": [
-            ("from neuromanip.sim.jit import njit\n", jit),
-            ("from neuromanip.sim.sma.wire_kernels import", "from _wk_proposed import"),
-        ],
+        "hand": [("from neuromanip.sim.sma.wire_kernels import", "from _wk_previous import")],
     }
     for name, text in (("wire", wire), ("hand", hand)):
         for old, new in edits[name]:
             if text.count(old) != 1:
-                raise RuntimeError(f"the {name} kernel source changed; update the proposal")
+                raise RuntimeError(f"the {name} kernel source changed; update the rebuild")
             text = text.replace(old, new)
-        text = text.replace("cache=True", "cache=False")
-        (folder / f"_{name[0]}k_proposed.py").write_text(text)
+        text = text.replace('@njit(cache=True, error_model="numpy")', "@njit(cache=False)")
+        (folder / f"_{name[0]}k_previous.py").write_text(text)
     sys.path.insert(0, str(folder))
-    return importlib.import_module("_hk_proposed").advance_kernel
+    return importlib.import_module("_hk_previous").advance_kernel
 
 
 def same_numbers(kernel: Any) -> bool:
-    """The proposed kernel leaves the hand in the state of today's, bit for bit, after a
+    """Today's kernel leaves the hand in the state of the previous one, bit for bit, after a
     PWM staircase with a drifting ambient (every branch of the phase rule is visited)."""
     states = []
     for k in (hand_kernels.advance_kernel, kernel):
@@ -330,7 +321,7 @@ def main() -> None:
     torch.set_num_threads(1)
     steps, hand_s = args.steps, args.steps * PERIOD_S
     tmp = tempfile.TemporaryDirectory()
-    proposed = proposed_kernel(Path(tmp.name))
+    previous = previous_kernel(Path(tmp.name))
     designs: dict[str, Design] = {
         "hand + PWM controller (run_control)": controlled(hand_s),
         "env over SMAHand.advance": single_env(AdvanceEnv(), steps),
@@ -340,7 +331,7 @@ def main() -> None:
             SMAHandEnv(hand=coarse_hand()), steps
         ),
         "kernel floor (one hand)": kernel_floor(hand_kernels.advance_kernel, steps),
-        "proposed kernel floor (one hand)": kernel_floor(proposed, steps),
+        "previous kernel floor (one hand)": kernel_floor(previous, steps),
     }
     for batch in args.batches:
         n = max(50, steps * 4 // batch)
@@ -373,7 +364,7 @@ def main() -> None:
                 best[name] = row
     load_after = os.getloadavg()
     breakdown = step_breakdown(20000)
-    identical = same_numbers(proposed)
+    identical = same_numbers(previous)
     coarse_err = coarse_error_deg(2200)
     single = best["SMAHandEnv (raw)"]["x_real_time_cpu"]
     print(f"{'design':<48}{'hands':>6}{'x real (cpu)':>14}{'x real (wall)':>15}{'vs env':>8}")
@@ -383,7 +374,7 @@ def main() -> None:
             f"{row['x_real_time_wall']:>15.0f}{row['x_real_time_cpu'] / single:>8.2f}"
         )
     print("one raw env step (CPU us): " + ", ".join(f"{k} {v:.2f}" for k, v in breakdown.items()))
-    print(f"proposed kernel bit for bit identical: {identical}")
+    print(f"today's kernel bit for bit identical to the previous one: {identical}")
     print(f"coarse physics: largest angle difference from the 1 ms hand {coarse_err:.3f} deg")
     goal_met = {name: row["x_real_time_cpu"] >= GOAL for name, row in best.items()}
     print(
@@ -401,7 +392,7 @@ def main() -> None:
             "ratio_to_single_env": {k: v["x_real_time_cpu"] / single for k, v in best.items()},
             "goal_met": goal_met,
             "single_env_step_breakdown_cpu_us": breakdown,
-            "proposed_kernel_identical": identical,
+            "previous_kernel_identical": identical,
             "coarse_physics_max_angle_difference_deg": coarse_err,
             "load_average_before": list(load_before),
             "load_average_after": list(load_after),

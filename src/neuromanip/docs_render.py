@@ -97,8 +97,39 @@ def _documented_command(bench_root: Path, name: str) -> str:
     return f"benchmarks/results/{name}.json"
 
 
+def _cell(value: Any) -> str:
+    text = f"{value:.4g}" if isinstance(value, float) else str(value)
+    return text.replace("|", "/")
+
+
+def _grid(value: Any) -> list[tuple[str, dict[str, Any]]] | None:
+    """``value`` as table rows (name, columns) where it is a dict or list of flat dicts."""
+    if isinstance(value, dict) and value:
+        items = list(value.items())
+    elif isinstance(value, list) and value:
+        items = [(str(i), v) for i, v in enumerate(value)]
+    else:
+        return None
+    flat = all(
+        isinstance(v, dict) and all(not isinstance(c, dict | list) for c in v.values())
+        for _, v in items
+    )
+    return items if flat else None
+
+
+def _grid_table(title: str, items: list[tuple[str, dict[str, Any]]]) -> list[str]:
+    columns = list(dict.fromkeys(c for _, v in items for c in v))
+    lines = ["", f"**{title}**", "", f"| {title} | " + " | ".join(columns) + " |"]
+    lines.append("|---" * (len(columns) + 1) + "|")
+    for name, cols in items:
+        cells = [_cell(cols[c]) if c in cols else "" for c in columns]
+        lines.append(f"| {_cell(name)} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def bench_block(bench_dir: Path, name: str) -> str:
-    """A benchmark's numbers (every scalar of its results file) and its command."""
+    """A benchmark's numbers and its command: a table per list or dict of flat records
+    (``rows``, ``designs``: one line each), every other scalar as quantity and value."""
     path = bench_dir / f"{name}.json"
     data = json.loads(path.read_text())
     if data.get("command"):
@@ -108,8 +139,12 @@ def bench_block(bench_dir: Path, name: str) -> str:
             f"`{_documented_command(bench_dir.parent, name)}` (the script's documented "
             "command; the options of this run are the numbers below)"
         ]
+    grids = {k: g for k, v in data.items() if k != "command" and (g := _grid(v)) is not None}
+    for key, items in grids.items():
+        lines += _grid_table(key, items)
+    rest = {k: v for k, v in data.items() if k != "command" and k not in grids}
     lines += ["", "| quantity | value |", "|---|---|"]
-    for key, value in _scalar_rows({k: v for k, v in data.items() if k != "command"}):
+    for key, value in _scalar_rows(rest):
         lines.append(f"| {key} | {value.replace('|', '/')} |")
     return "\n".join(lines) + "\n"
 

@@ -33,7 +33,7 @@ def pack_constants(tendon: TendonConstants, wire: WireConstants) -> FloatArray:
     return np.array([*tendon, *wire], dtype=np.float64)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def unpack_constants(c: FloatArray) -> tuple[TendonConstants, WireConstants]:
     """``pack_constants`` inverted, inside compiled code (field order of the two tuples)."""
     tendon = TendonConstants(
@@ -60,7 +60,7 @@ def unpack_constants(c: FloatArray) -> tuple[TendonConstants, WireConstants]:
     return tendon, wire
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def control_step(
     action: NDArray[np.floating[Any]],
     drive: FloatArray,

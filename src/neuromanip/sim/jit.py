@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from types import ModuleType
-from typing import Any, TypeVar, cast
+from typing import Any, Literal, TypeVar, cast
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -23,13 +23,20 @@ except ImportError:  # pragma: no cover - exercised only where numba is absent
 HAVE_NUMBA = _numba is not None
 
 
-def njit(*, cache: bool = True) -> Callable[[F], F]:
-    """Decorator: ``numba.njit(cache=cache)`` (no fast-math: IEEE results, the same as the
-    Python code's), or the function unchanged without numba."""
+ErrorModel = Literal["python", "numpy"]
+
+
+def njit(*, cache: bool = True, error_model: ErrorModel = "python") -> Callable[[F], F]:
+    """Decorator: ``numba.njit(cache=cache, error_model=error_model)`` (no fast-math: IEEE
+    results, the same as the Python code's), or the function unchanged without numba.
+
+    ``error_model="numpy"`` drops the zero-division checks (a division by zero gives inf or
+    NaN, as in numpy, instead of raising); for kernels whose divisors are validated
+    positive (the SMA wire and hand: every divisor is a checked config value)."""
 
     def wrap(func: F) -> F:
         if _numba is None:
             return func
-        return cast("F", _numba.njit(cache=cache)(func))
+        return cast("F", _numba.njit(cache=cache, error_model=error_model)(func))
 
     return wrap

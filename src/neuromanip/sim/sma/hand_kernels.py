@@ -36,7 +36,7 @@ class TendonConstants(NamedTuple):
     coupling: float  # distal-middle rubber k_c (N m/rad)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tendon_tension(xi: float, pulled_rad: float, c: TendonConstants) -> float:
     """Tendon tension (N) from a wire's martensite fraction and its pulled angle (module
     notes: F = max(0, e)/c(ξ))."""
@@ -47,7 +47,7 @@ def tendon_tension(xi: float, pulled_rad: float, c: TendonConstants) -> float:
     return max(extension, 0.0) / compliance
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def valid_drive(duty: FloatArray, ambient_c: FloatArray) -> bool:
     """Every duty in [0, 1] and every ambient in [-100, 1000] C (NaN fails), as
     ``neuromanip.sim.sma.wire.check_duty`` / ``check_temperature`` demand."""
@@ -58,7 +58,7 @@ def valid_drive(duty: FloatArray, ambient_c: FloatArray) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance_kernel(
     n_steps: int,
     duty: FloatArray,

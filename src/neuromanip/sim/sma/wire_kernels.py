@@ -120,25 +120,35 @@ def wire_constants(cfg: WireConfig) -> WireConstants:
 # and the hand's fused 1 kHz loop); without numba they run as plain Python, same results.
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def major_heating(temp_c: float, stress: float, k: WireConstants) -> tuple[float, float]:
     """g_A = (1 + cos πu)/2 and dg_A/dT on the stress-shifted heating band."""
     # u = (T_eff − A_s)/(A_f − A_s), T_eff = T − (σ − σ_ref)/C_A, clipped to [0, 1]
     u = (temp_c - stress * k.inv_ca - k.as_ref) * k.inv_band_a
-    c = math.cos(math.pi * min(max(u, 0.0), 1.0))
+    # the clipped ends give cos 0 = 1 and cos π = −1 exactly: skip the cosine there (the
+    # slope keeps the sign the product with sqrt(0) had)
+    if u <= 0.0:
+        return 1.0, k.dg_scale * 0.0
+    if u >= 1.0:
+        return 0.0, k.dg_scale * 0.0
+    c = math.cos(math.pi * u)
     return 0.5 + 0.5 * c, k.dg_scale * math.sqrt(max(1.0 - c * c, 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def major_cooling(temp_c: float, stress: float, k: WireConstants) -> tuple[float, float]:
     """h_M = (1 − cos πu)/2 (austenite fraction of the major cooling curve) and dh_M/dT."""
     # u = (T_eff − M_f)/(M_s − M_f), T_eff = T − (σ − σ_ref)/C_M, clipped to [0, 1]
     u = (temp_c - stress * k.inv_cm - k.mf_ref) * k.inv_band_m
-    c = math.cos(math.pi * min(max(u, 0.0), 1.0))
+    if u <= 0.0:
+        return 0.0, k.dh_scale * 0.0
+    if u >= 1.0:
+        return 1.0, k.dh_scale * 0.0
+    c = math.cos(math.pi * u)
     return 0.5 - 0.5 * c, k.dh_scale * math.sqrt(max(1.0 - c * c, 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def hysteresis_rule(
     temp_c: float,
     stress: float,
@@ -161,7 +171,7 @@ def hysteresis_rule(
     return (xi_heat if xi_heat < xi else xi_cool), g, dg, h, dh
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wire_step(
     duty: float,
     ambient_c: float,
@@ -246,7 +256,7 @@ STATE_ROWS: tuple[str, ...] = (
 )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wire_update(
     state: FloatArray, i: int, duty: float, ambient_c: float, stress: float, k: WireConstants
 ) -> None:
@@ -272,7 +282,7 @@ def wire_update(
     state[10, i] = stress
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bank_step(
     duty: FloatArray, ambient_c: FloatArray, stress: FloatArray, state: FloatArray, k: WireConstants
 ) -> None:
@@ -281,7 +291,7 @@ def bank_step(
         wire_update(state, i, duty[i], ambient_c[i], stress[i], k)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bank_rule(
     temp: FloatArray, stress: FloatArray, xi: FloatArray, anchors: FloatArray, k: WireConstants
 ) -> FloatArray:
