@@ -1,5 +1,9 @@
 """Ours vs Stable-Baselines3 PPO on the planar reaching task: env steps and wall time to a
-pass of the paper's validation test, both learners in one run on one machine.
+confirmed pass of the paper's validation test, both learners in one run on one machine.
+
+A pass is confirmed (the rule of ``studies.reach.training``): at the validation where the
+paper's test passes, a confirmation test on 300 goals never used before
+(``CONFIRM_STREAM``) passes too; both learners are held to it.
 
 Both learners use the paper's network (six hidden ReLU layers of ``--width``) and are
 judged by the project's validation code (``neuromanip.rl.validation``): 300 fresh goals
@@ -47,7 +51,7 @@ import torch
 
 import neuromanip  # noqa: F401  (registers the env ids)
 from neuromanip.envs import FlattenReachActions
-from neuromanip.rl.dqn import DQNConfig, validation_rngs
+from neuromanip.rl.dqn import CONFIRM_STREAM, DQNConfig, validation_rngs
 from neuromanip.rl.validation import VALIDATION_EPISODES, passes, run_greedy_episodes
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.planar_arm import ArmConfig
@@ -57,9 +61,10 @@ ENV_ID = "neuromanip/ReachPlanar-v0"
 QFunction = Callable[[torch.Tensor], torch.Tensor]
 
 
-def successes(q_function: QFunction, arm: ArmConfig, seed: int, index: int) -> int:
-    """The paper's validation test ``index`` for one learner (the code ours uses)."""
-    rngs = validation_rngs([seed], stream=1, index=index)
+def successes(q_function: QFunction, arm: ArmConfig, seed: int, index: int, stream: int = 1) -> int:
+    """The paper's validation test ``index`` for one learner (the code ours uses); stream
+    ``CONFIRM_STREAM``: the confirmation test on goals never used before."""
+    rngs = validation_rngs([seed], stream=stream, index=index)
     rewards = run_greedy_episodes(q_function, arm, rngs, VALIDATION_EPISODES)
     return int((rewards[0] >= arm.success_reward).sum())
 
@@ -74,12 +79,15 @@ def run_ours(arm: ArmConfig, width: int, seed: int) -> dict[str, Any]:
         results = training.run()
         validations = training.agent.validations
     return {
-        "passed": bool(results["validated"][0]),
+        "passed": bool(results["passed"][0]),
         "env_steps": int(results["env_steps"]),
         "wall_s": float(results["wall_s"]),
         "env_steps_per_s": results["env_steps"] / results["wall_s"],
-        "successes": int(results["successes"][0]),
-        "episodes_to_validate": results["episodes_to_validate"][0],
+        "successes": results["successes_at_confirmation"][0],
+        "confirmation_successes": results["confirmation_successes"][0],
+        "first_pass_successes": int(results["successes"][0]),
+        "episodes_to_first_pass": results["episodes_to_validate"][0],
+        "episodes_to_confirm": results["episodes_to_confirm"][0],
         "validations": validations,
         "gradient_steps": int(results["gradient_steps"]),
     }
@@ -117,7 +125,14 @@ def train_until_pass(
     first pass, after ``max_steps`` env steps or ``wall_s`` seconds."""
     from stable_baselines3.common.callbacks import BaseCallback
 
-    state: dict[str, Any] = {"curve": [], "passed_at": None, "stop": False, "seen": -1}
+    state: dict[str, Any] = {
+        "curve": [],
+        "passed_at": None,
+        "first_pass": None,
+        "confirmations": 0,
+        "stop": False,
+        "seen": -1,
+    }
     start = time.perf_counter()
 
     def validate(num_timesteps: int, updates: int) -> None:
@@ -125,10 +140,18 @@ def train_until_pass(
             return
         state["seen"] = updates
         k = successes(q_function, arm, seed, len(state["curve"]))
+        confirmation = None
+        if passes(k):  # the confirmed rule: 300 goals never used before must pass too
+            if state["first_pass"] is None:
+                state["first_pass"] = (round(time.perf_counter() - start, 3), num_timesteps, k)
+            confirmation = successes(
+                q_function, arm, seed, state["confirmations"], stream=CONFIRM_STREAM
+            )
+            state["confirmations"] += 1
         elapsed = time.perf_counter() - start
-        state["curve"].append([round(elapsed, 3), num_timesteps, k])
-        if passes(k):
-            state["passed_at"] = (elapsed, num_timesteps, k)
+        state["curve"].append([round(elapsed, 3), num_timesteps, k, confirmation])
+        if confirmation is not None and passes(confirmation):
+            state["passed_at"] = (elapsed, num_timesteps, k, confirmation)
             state["stop"] = True
 
     class Validate(BaseCallback):
@@ -145,17 +168,21 @@ def train_until_pass(
 
     model.learn(total_timesteps=max_steps, callback=Validate())
     total_s = time.perf_counter() - start
-    best = max((k for _, _, k in state["curve"]), default=0)
+    best = max((row[2] for row in state["curve"]), default=0)
     passed = state["passed_at"]
+    first = state["first_pass"]
     return {
         "passed": passed is not None,
         "env_steps": passed[1] if passed else int(model.num_timesteps),
         "wall_s": passed[0] if passed else total_s,
         "env_steps_per_s": model.num_timesteps / total_s,
         "successes": passed[2] if passed else best,
+        "confirmation_successes": passed[3] if passed else None,
         "best_successes": best,
+        "first_pass_wall_s_steps_successes": list(first) if first else None,
         "validations": len(state["curve"]),
-        "curve_wall_s_steps_successes": state["curve"],
+        "confirmations": state["confirmations"],
+        "curve_wall_s_steps_successes_confirmation": state["curve"],
     }
 
 
@@ -172,6 +199,9 @@ def run_ppo(args: argparse.Namespace, arm: ArmConfig) -> dict[str, Any]:
         "MlpPolicy",
         env,
         policy_kwargs={"net_arch": {"pi": net, "vf": net}, "activation_fn": torch.nn.ReLU},
+        n_steps=args.ppo_n_steps,
+        batch_size=args.ppo_batch_size,
+        learning_rate=args.ppo_learning_rate,
         seed=args.seed,
         device="cpu",
     )
@@ -288,6 +318,10 @@ def main() -> None:
     parser.add_argument("--ppo-envs", type=int, default=16)
     parser.add_argument("--ppo-max-steps", type=int, default=1_200_000)
     parser.add_argument("--ppo-wall-s", type=float, default=1_200.0)
+    parser.add_argument("--ppo-n-steps", type=int, default=2048, help="steps per env per update")
+    parser.add_argument("--ppo-batch-size", type=int, default=64)
+    parser.add_argument("--ppo-learning-rate", type=float, default=3e-4)
+    parser.add_argument("--ppo-only", action="store_true", help="tuning runs: PPO alone")
     parser.add_argument("--dqn-wall-s", type=float, default=0.0, help="0: leave SB3 DQN out")
     parser.add_argument(
         "--out", type=Path, default=Path("benchmarks/results/reach_vs_sb3_ppo.json")
@@ -300,15 +334,19 @@ def main() -> None:
         command = f"nice -n {niceness} {command}"
     arm = ArmConfig(n_joints=args.joints)
     before = machine()
-    ours = run_ours(arm, args.width, args.seed)
-    print(f"ours: passed={ours['passed']} {ours['env_steps']} steps {ours['wall_s']:.1f} s")
-    ppo = run_ppo(args, arm)
+    rows: dict[str, Any] = {}
+    if not args.ppo_only:
+        rows["ours_ensemble_dqn"] = ours = run_ours(arm, args.width, args.seed)
+        print(f"ours: passed={ours['passed']} {ours['env_steps']} steps {ours['wall_s']:.1f} s")
+    rows["sb3_ppo"] = ppo = run_ppo(args, arm)
     print(f"ppo: passed={ppo['passed']} {ppo['env_steps']} steps {ppo['wall_s']:.1f} s")
-    rows: dict[str, Any] = {"ours_ensemble_dqn": ours, "sb3_ppo": ppo}
-    result: dict[str, Any] = {"ppo_vs_ours": ratios(ours, ppo)}
+    result: dict[str, Any] = {}
+    if not args.ppo_only:
+        result["ppo_vs_ours"] = ratios(ours, ppo)
     if args.dqn_wall_s > 0:
         rows["sb3_dqn"] = run_dqn(args, arm)
-        result["dqn_vs_ours"] = ratios(ours, rows["sb3_dqn"])
+        if not args.ppo_only:
+            result["dqn_vs_ours"] = ratios(ours, rows["sb3_dqn"])
     else:
         result["sb3_dqn_note"] = (
             "left out: SB3 DQN on flattened actions never passed (best 201/300 in 600 s, "
@@ -318,17 +356,18 @@ def main() -> None:
     print(f"n = {args.joints}, width {args.width}, one torch thread, one run, seed {args.seed}")
     print(f"{'learner':<20}{'passed':>8}{'k/300':>7}{'env steps':>12}{'wall s':>9}{'steps/s':>9}")
     for name, r in rows.items():
-        k = r.get("successes", r.get("best_successes", 0))
+        k = r.get("successes") or r.get("best_successes") or 0
         print(
             f"{name:<20}{int(r['passed']):>8}{k:>7}{r['env_steps']:>12}"
             f"{r['wall_s']:>9.1f}{r['env_steps_per_s']:>9.0f}"
         )
-    ppo_ratio = result["ppo_vs_ours"]
-    bound = ">= " if ppo_ratio["lower_bound"] else ""
-    print(
-        f"PPO / ours to the pass: wall time {bound}{ppo_ratio['wall_time_ratio']:.2f}x, "
-        f"env steps {bound}{ppo_ratio['env_steps_ratio']:.2f}x"
-    )
+    if "ppo_vs_ours" in result:
+        ppo_ratio = result["ppo_vs_ours"]
+        bound = ">= " if ppo_ratio["lower_bound"] else ""
+        print(
+            f"PPO / ours to the pass: wall time {bound}{ppo_ratio['wall_time_ratio']:.2f}x, "
+            f"env steps {bound}{ppo_ratio['env_steps_ratio']:.2f}x"
+        )
     atomic_write_json(
         args.out,
         {

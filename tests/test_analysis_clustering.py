@@ -142,3 +142,40 @@ def test_segmentation_is_a_partition_coarsening_with_tau(
     for k, c in enumerate(coarse):
         label[c] = k
     assert all(len(set(label[c].tolist())) == 1 for c in fine)
+
+
+def test_the_readings_of_the_maximum_cluster_distance() -> None:
+    """Two layers of 3 neurons, the second at 4x the first's distances. Average linkage
+    joins (0, 1) at 0.2, then 2 at (1.0 + 0.9)/2 = 0.95; Eq. 3 of the root is the mean of
+    all pairs (0.2 + 1.0 + 0.9)/3 = 0.7; the largest pair is 1.0."""
+    from neuromanip.analysis.clustering import cluster_tree, max_cluster_distances, segment_tree
+
+    a = np.array([[0.0, 0.2, 1.0], [0.2, 0.0, 0.9], [1.0, 0.9, 0.0]])
+    layers = [a, 4.0 * a]
+    trees = [cluster_tree(d) for d in layers]
+
+    def maxima(reading: str, criterion: str = "eq3") -> list[float]:
+        return max_cluster_distances(trees, layers, criterion=criterion, reading=reading)  # type: ignore[arg-type]
+
+    np.testing.assert_allclose(maxima("layer"), [0.7, 2.8])
+    np.testing.assert_allclose(maxima("network"), [2.8, 2.8])
+    np.testing.assert_allclose(maxima("layer_pairwise"), [1.0, 4.0])
+    np.testing.assert_allclose(maxima("network_pairwise"), [4.0, 4.0])
+    np.testing.assert_allclose(maxima("layer", "linkage"), [0.95, 3.8])
+
+    def cut(reading: str, tau: float) -> list[list[list[int]]]:
+        return [
+            [c.tolist() for c in segment_tree(t, tau, criterion="eq3", max_distance=d)]
+            for t, d in zip(trees, maxima(reading), strict=True)
+        ]
+
+    # τ = 0.5: per layer d_τ = 0.35 and 1.4 split both roots; the network's 2.8 gives the
+    # first layer d_τ = 1.4 ≥ its root's 0.7, one cluster.
+    assert cut("layer", 0.5) == [[[0, 1], [2]], [[0, 1], [2]]]
+    assert cut("network", 0.5) == [[[0, 1, 2]], [[0, 1], [2]]]
+    assert cut("network_pairwise", 0.5) == [[[0, 1, 2]], [[0, 1], [2]]]
+    # τ = 0.75: the tree's 0.7 gives d_τ = 0.525 < 0.7, the largest pair's 1.0 gives 0.75.
+    assert cut("layer", 0.75) == [[[0, 1], [2]], [[0, 1], [2]]]
+    assert cut("layer_pairwise", 0.75) == [[[0, 1, 2]], [[0, 1, 2]]]
+    with pytest.raises(UserError, match="reading must be one of"):
+        max_cluster_distances(trees, layers, reading="global")  # type: ignore[arg-type]

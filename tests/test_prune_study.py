@@ -233,6 +233,7 @@ def test_cli_bad_input_is_one_line(tmp_path: Path) -> None:
         (["--set", "tau=abc"], "tau='abc' is not a number"),
         (["--set", "tua=0.1"], "unknown key 'tua'"),
         (["--scale", "huge"], "--scale"),
+        (["--trained", str(tmp_path / "none")], "--trained: "),
     ]
     for extra, message in cases:
         result = runner.invoke(app, ["reach", "prune", "--out", str(tmp_path / "x"), *extra])
@@ -370,3 +371,41 @@ def test_sampling_bad_input() -> None:
         sample_episode_observations(net, 3, episodes=1)
     with pytest.raises(UserError, match="not a registered"):
         record_policy_activations(net, "nope/Nothing-v0", episodes=1)
+
+
+def test_the_max_distance_choices_are_the_analysis_readings() -> None:
+    """The command's --max-distance choices, the config's Literal and the analysis's
+    READINGS are one list."""
+    import typing
+
+    from neuromanip.analysis.clustering import READINGS
+    from neuromanip.cli.reach_prune import MaxDistance
+    from neuromanip.studies.prune.config import PruneConfig
+
+    hints = typing.get_type_hints(PruneConfig)
+    assert tuple(typing.get_args(hints["max_distance"])) == READINGS
+    assert tuple(m.value for m in MaxDistance) == READINGS
+
+
+def test_a_study_prunes_the_networks_of_another_training(
+    finished: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
+    """``trained=`` adopts a finished training of the same arm and networks (no training
+    of its own), and refuses one of another configuration in one line, writing nothing."""
+    source = finished[0] / "train"
+    one_step = dataclasses.replace(
+        TINY_PRUNE, steps=1, sweep_tau=False, max_layer_removals=0, max_distance="network"
+    )
+    study = tiny_study(tmp_path / "adopted", one_step, trained=source)
+    results = study.run(figures=False)
+    assert json.loads((tmp_path / "adopted" / "train" / "results.json").read_text()) == (
+        json.loads((source / "results.json").read_text())
+    )
+    assert results["trained_episodes_to_validate"] == finished[1]["trained_episodes_to_validate"]
+    assert study.trainings_run == sum(  # only the retrainings of the one step
+        1 for r in results["steps"][0]["networks"] if not r["passed_without_retraining"]
+    )
+    other = dataclasses.replace(TINY_DQN, seed=6)
+    with pytest.raises(UserError, match=r"--trained: .* differs in dqn.seed \(5 there, 6 now\)"):
+        PruneStudy(TINY_ARM, other, one_step, tmp_path / "refused", trained=source)
+    assert not (tmp_path / "refused").exists()

@@ -219,3 +219,36 @@ def test_cli_scale_runs_the_reproduce_arm(tmp_path: Path) -> None:
     assert result.exit_code == 0, result.output
     saved = json.loads((out / "config.json").read_text())
     assert saved["dqn"]["budget_episodes"] == 16 and saved["arm"]["max_steps"] == 20
+
+
+def frozen(out: Path, success_reward: float, **dqn: object) -> ReachTraining:
+    """A 2-joint training whose network cannot move (step size 1e-30: Adam's steps are
+    below float32 resolution), so each validation is the same policy on fresh goals; the
+    pass mark ``success_reward`` is set where the first draws land near 279 of 300."""
+    arm = ArmConfig(**TINY_ARM, success_reward=success_reward)
+    config = DQNConfig(**{**TINY_DQN, "learning_rate": 1e-30, "validate_every": 1, **dqn})
+    return ReachTraining(arm, config, out, checkpoint_every_s=1e9, transfer_episodes=0)
+
+
+def test_a_pass_counts_only_when_fresh_goals_confirm_it(tmp_path: Path) -> None:
+    """At r̄ = 0.197 the first validation scores 281 (a pass) and its confirmation on 300
+    goals never used before 277 (no pass); no later validation passes: training goes on to
+    the budget and the network is not counted. At r̄ = 0.194 both pass (286 and 282)."""
+    lucky = frozen(tmp_path / "lucky", 0.197).run()
+    assert lucky["validated"] == [True] and lucky["successes"] == [281]
+    assert lucky["episodes_to_validate"] == [4]
+    assert lucky["confirmed"] == [False] and lucky["passed"] == [False]
+    assert lucky["confirmation_attempts"] == [1]
+    assert lucky["best_confirmation_successes"] == [277]
+    assert lucky["episodes_to_confirm"] == [None] and lucky["mean_episodes_to_confirm"] is None
+    assert lucky["env_steps_per_network"] == 24 * 20  # the whole budget was spent
+    solid = frozen(tmp_path / "solid", 0.194).run()
+    assert solid["confirmed"] == [True] and solid["passed"] == [True]
+    assert solid["confirmation_successes"] == [282]
+    assert solid["successes_at_confirmation"] == [286]
+    assert solid["episodes_to_confirm"] == [4] == solid["episodes_to_validate"]
+    assert solid["env_steps_per_network"] == 4 * 20  # stopped at the confirmed pass
+    paper_rule = frozen(tmp_path / "paper", 0.197, confirm_pass=False).run()
+    assert paper_rule["passed"] == [True] and paper_rule["confirmed"] == [False]
+    assert paper_rule["confirmation_attempts"] == [0]
+    assert paper_rule["env_steps_per_network"] == 4 * 20

@@ -63,7 +63,9 @@ def differing_fields(saved: Any, wanted: Any) -> list[str]:
     return sorted(k for k in set(a) | set(b) if a.get(k, "<absent>") != b.get(k, "<absent>"))
 
 
-def _describe(names: list[str], saved: Any, wanted: Any, most: int = 4) -> str:
+def describe_fields(names: list[str], saved: Any, wanted: Any, most: int = 4) -> str:
+    """``names`` with their values in ``saved`` (there) and ``wanted`` (now), at most
+    ``most`` of them."""
     a, b = _flatten(saved), _flatten(wanted)
     shown = [f"{n} ({a.get(n, 'absent')!r} there, {b.get(n, 'absent')!r} now)" for n in names]
     more = f" and {len(names) - most} more" if len(names) > most else ""
@@ -114,7 +116,7 @@ class RunFolder:
             if names:
                 raise UserError(
                     f"--resume: the {self.what} in {str(folder)!r} differs in "
-                    f"{_describe(names, saved, self.config_json)}; use the same options "
+                    f"{describe_fields(names, saved, self.config_json)}; use the same options "
                     "or another --out"
                 )
             return True

@@ -26,7 +26,9 @@ __getattr__, __dir__, __all__ = lazy.attach(
     submod_attrs={
         "cka": ["layer_cka", "linear_cka"],
         "clustering": [
+            "READINGS",
             "cluster_tree",
+            "max_cluster_distances",
             "mean_cluster_distance",
             "node_distances",
             "segment_layer",

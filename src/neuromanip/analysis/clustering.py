@@ -42,6 +42,12 @@ from neuromanip.errors import UserError
 
 Criterion = Literal["linkage", "eq3"]
 _CRITERIA = ("linkage", "eq3")
+Reading = Literal["layer", "network", "layer_pairwise", "network_pairwise"]
+#: Readings of the seed's "maximum cluster distance" (§5) that sets d_τ = τ · max:
+#: the largest cluster distance of the layer's own tree (``layer``) or of any layer's tree
+#: in the network (``network``), or the largest pairwise Eq. 2 distance of the layer
+#: (``layer_pairwise``) or of the network (``network_pairwise``).
+READINGS: tuple[Reading, ...] = ("layer", "network", "layer_pairwise", "network_pairwise")
 
 
 def cluster_tree(distance: ArrayLike) -> NDArray[np.float64]:
@@ -123,16 +129,43 @@ def segment_layer(
     return segment_tree(tree, tau, criterion=criterion)
 
 
+def max_cluster_distances(
+    trees: Sequence[ArrayLike],
+    distances: Sequence[ArrayLike],
+    *,
+    criterion: Criterion = "linkage",
+    reading: Reading = "layer",
+) -> list[float]:
+    """The "maximum cluster distance" of each layer (seed §5) under ``reading``
+    (``READINGS``): from the layers' trees (their node distances by ``criterion``) or
+    their Eq. 2 matrices ``distances``, per layer or the largest of the network."""
+    if reading not in READINGS:
+        raise UserError(f"reading must be one of {list(READINGS)}, got {reading!r}")
+    if reading in ("layer", "network"):
+        per_layer = [float(node_distances(t, criterion=criterion).max()) for t in trees]
+    else:
+        per_layer = [float(np.max(np.asarray(d, dtype=np.float64))) for d in distances]
+    if reading.startswith("network"):
+        return [max(per_layer)] * len(per_layer)
+    return per_layer
+
+
 def segment_tree(
-    tree: ArrayLike, tau: float, *, criterion: Criterion = "linkage"
+    tree: ArrayLike,
+    tau: float,
+    *,
+    criterion: Criterion = "linkage",
+    max_distance: float | None = None,
 ) -> list[NDArray[np.int64]]:
-    """τ segmentation from an existing linkage matrix (see :func:`segment_layer`)."""
+    """τ segmentation from an existing linkage matrix (see :func:`segment_layer`);
+    ``max_distance``: the maximum cluster distance that sets d_τ (default: the tree's
+    own, the ``"layer"`` reading of ``max_cluster_distances``)."""
     _check_tau(tau)
     z = np.asarray(tree, dtype=np.float64)
     n = z.shape[0] + 1
     values = node_distances(z, criterion=criterion)
     # d_τ = τ · (maximum cluster distance); leaves are 0, so max ≥ 0.
-    d_tau = tau * float(values.max())
+    d_tau = tau * (float(values.max()) if max_distance is None else float(max_distance))
     clusters: list[NDArray[np.int64]] = []
     queue = deque([2 * n - 2])  # the root (a lone leaf when n = 1)
     while queue:

@@ -46,7 +46,13 @@ import numpy as np
 import torch
 from numpy.typing import ArrayLike, NDArray
 
-from neuromanip.analysis.clustering import Criterion, cluster_tree, segment_tree
+from neuromanip.analysis.clustering import (
+    Criterion,
+    Reading,
+    cluster_tree,
+    max_cluster_distances,
+    segment_tree,
+)
 from neuromanip.analysis.distance import activation_distance
 from neuromanip.analysis.recording import (
     episode_activations,
@@ -152,6 +158,7 @@ def prune_member(
     *,
     lengths: ArrayLike | None = None,
     criterion: Criterion = "linkage",
+    reading: Reading = "layer",
 ) -> PruneResult:
     """Record → layer-wise Eq. 2 → average-linkage tree → τ segmentation → Eq. 4 merge.
 
@@ -163,6 +170,7 @@ def prune_member(
         tau: threshold fraction τ ∈ [0, 1] of each layer's maximum cluster distance.
         lengths: optional steps actually run per episode (later steps are padding).
         criterion: cluster distance for the threshold (see ``analysis.clustering``).
+        reading: which "maximum cluster distance" sets d_τ (``clustering.READINGS``).
     """
     _check_member(net, m)
     obs = np.asarray(observations)
@@ -176,7 +184,11 @@ def prune_member(
     maxima = layer_maxima(acts, sizes)
     distances = activation_distance(acts, layerwise=True, layer_sizes=sizes)
     trees = [cluster_tree(d) for d in distances]
-    segmentation = [segment_tree(t, tau, criterion=criterion) for t in trees]
+    reference = max_cluster_distances(trees, distances, criterion=criterion, reading=reading)
+    segmentation = [
+        segment_tree(t, tau, criterion=criterion, max_distance=d)
+        for t, d in zip(trees, reference, strict=True)
+    ]
     reduced = merge_member(net, m, segmentation, maxima)
     return PruneResult(
         net=reduced,

@@ -39,7 +39,7 @@ def _help(cls: type, name: str, default: Any = None) -> str:
 
 def _progress_callback(console_progress: Any, task: Any) -> Callable[[Any], None]:
     def update(training: Any) -> None:
-        done = sum(r.validated for r in training.records)
+        done = sum(training.counts(r) for r in training.records)
         best = max(r.best_successes for r in training.records)
         console_progress.update(
             task,

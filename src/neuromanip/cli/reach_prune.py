@@ -6,6 +6,7 @@ configuration modules are imported here; the study when the command runs.
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -21,6 +22,16 @@ from neuromanip.studies.prune.config import (
     PruneConfig,
     networks_at_scale,
 )
+
+
+class MaxDistance(StrEnum):
+    """``PruneConfig.max_distance``: the readings of the seed's "maximum cluster distance"."""
+
+    layer = "layer"
+    network = "network"
+    layer_pairwise = "layer_pairwise"
+    network_pairwise = "network_pairwise"
+
 
 SCALE_HELP_PRUNE = (
     "start from the configuration of `reproduce --scale` (smoke|quick|paper: its pruning "
@@ -105,6 +116,17 @@ def reach_prune(
     include_unvalidated: Annotated[
         bool | None, typer.Option(help=doc_of(PruneConfig, "include_unvalidated"))
     ] = None,
+    max_distance: Annotated[
+        MaxDistance | None,
+        typer.Option(help=_help(PruneConfig, "max_distance", PruneConfig.max_distance)),
+    ] = None,
+    trained: Annotated[
+        Path | None,
+        typer.Option(
+            help="a finished training folder (the train/ of a study with the same arm and "
+            "network options) whose networks to prune instead of training new ones"
+        ),
+    ] = None,
     resume: Annotated[
         bool, typer.Option(help="reuse the finished parts in --out and continue the rest")
     ] = False,
@@ -143,6 +165,7 @@ def reach_prune(
             "retrain_budget_episodes": retrain_budget_episodes,
             "max_layer_removals": max_layer_removals,
             "include_unvalidated": include_unvalidated,
+            "max_distance": None if max_distance is None else max_distance.value,
         }
         arm, dqn, prune = prune_configs(scale, network, pruning)
         arm, dqn, prune = parse_sets(set_ or [], arm, dqn, prune)
@@ -154,6 +177,7 @@ def reach_prune(
             progress=progress_printer(quiet),
             arm=arm,
             dqn=dqn,
+            trained=trained,
             checkpoint_every_s=checkpoint_every_s,
         )
     if results["networks_pruned"]:

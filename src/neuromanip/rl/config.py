@@ -39,6 +39,11 @@ class DQNConfig(Knobs):
     reward_shift: float = knob(1.0, "learning reward is (r - shift) * scale")
     reward_scale: float = knob(10.0, "learning reward is (r - shift) * scale")
     validate_every: int = knob(2, "rounds (each: one episode per arm) between validations")
+    confirm_pass: bool = knob(
+        True,
+        "a pass counts only when a confirmation test on 300 goals never used before also "
+        "reaches the pass mark (False: the first pass of the paper's test counts)",
+    )
     budget_episodes: int = knob(
         200_000, "training episodes per network before giving up on validation"
     )

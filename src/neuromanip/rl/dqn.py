@@ -43,6 +43,9 @@ from neuromanip.rl.validation import (
 )
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
+#: Goal stream of the confirmation tests (``EnsembleDQN.confirm``); see ``validation_rngs``.
+CONFIRM_STREAM = 4
+
 
 def _streams(seed: int) -> dict[str, Any]:
     """Independent random streams of one network, all derived from its seed."""
@@ -57,7 +60,9 @@ def _streams(seed: int) -> dict[str, Any]:
 
 
 def validation_rngs(seeds: list[int], stream: int, index: int) -> list[np.random.Generator]:
-    """Fresh, reproducible goal generators for validation ``index`` (stream 1) or tests (2)."""
+    """Fresh, reproducible goal generators for validation ``index`` of ``stream``: 1 the
+    paper's validation test, 2 the held-out test, 3 the pruning study's fixed goals
+    (``studies.prune.measure``), 4 the confirmation test (``CONFIRM_STREAM``)."""
     return [np.random.default_rng([s, stream, index]) for s in seeds]
 
 
@@ -99,6 +104,7 @@ class EnsembleDQN:
         self.steps_per_arm = 0
         self.updates = 0
         self.validations = 0
+        self.confirmations = 0
         self.last_loss = math.nan
 
     # -- acting ---------------------------------------------------------------------------
@@ -213,6 +219,13 @@ class EnsembleDQN:
         self.validations += 1
         return (rewards >= self.arm_config.success_reward).sum(axis=1)
 
+    def confirm(self) -> np.ndarray:
+        """The confirmation test: the paper's test on 300 goals never used before (stream
+        4, a new index each time): successes per network."""
+        rewards = self.final_rewards(stream=CONFIRM_STREAM, index=self.confirmations)
+        self.confirmations += 1
+        return (rewards >= self.arm_config.success_reward).sum(axis=1)
+
     def act_greedy(self, obs: torch.Tensor) -> torch.Tensor:
         """Greedy actions (M, B, n) for observations (M, B, obs_dim)."""
         with torch.no_grad():
@@ -246,6 +259,7 @@ class EnsembleDQN:
             "steps_per_arm": self.steps_per_arm,
             "updates": self.updates,
             "validations": self.validations,
+            "confirmations": self.confirmations,
             "replay_pointer": self.replay.pointer,
             "env_rngs": [r.bit_generator.state for r in self.env_rngs],
         }
@@ -274,6 +288,7 @@ class EnsembleDQN:
         self.steps_per_arm = int(meta["steps_per_arm"])
         self.updates = int(meta["updates"])
         self.validations = int(meta["validations"])
+        self.confirmations = int(meta.get("confirmations", 0))
 
     def passes(self, successes: int) -> bool:
         """Whether a success count passes the validation test."""

@@ -57,7 +57,7 @@ from neuromanip.studies.project.reuse_stats import bootstrap, logrank_p, t_inter
 from neuromanip.studies.project.summary import cka_agreement, summarise_cell
 from neuromanip.studies.project.transplant import choose_layers, transplant
 from neuromanip.studies.prune.seeds import derived_seed
-from neuromanip.studies.reach.training import ReachTraining
+from neuromanip.studies.reach.training import ReachTraining, episodes_to_pass
 
 CONDITIONS = REUSE_CONDITIONS
 _REUSE_INIT, _REUSE_TRAIN, _BOOTSTRAP = 21, 22, 23
@@ -152,7 +152,7 @@ def _summary(
 ) -> dict[str, Any]:
     seeds = config.reuse_seeds
     budget = config.reuse_budget_episodes
-    episodes = list(trained["episodes_to_validate"])
+    episodes = episodes_to_pass(dict(trained))
     result: dict[str, Any] = {
         "source_joints": config.reuse_source_joints,
         "target_joints": config.reuse_target_joints,

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from neuromanip.analysis.clustering import cluster_tree
+from neuromanip.analysis.clustering import cluster_tree, max_cluster_distances
 from neuromanip.analysis.distance import activation_distance, pairwise_values
 from neuromanip.analysis.recording import episode_activations
 from neuromanip.analysis.sampling import record_activations
@@ -28,6 +28,7 @@ def _kind_data(
     all_pairs: list[np.ndarray] = []
     layer_pairs: dict[int, list[np.ndarray]] = {}
     trees: list[np.ndarray] = []
+    maxima: list[float] = []
     widths: tuple[int, ...] = ()
     for idx, m in enumerate(ids):
         seed = derived_seed(ws.dqn.seed, m, ANALYSIS, 0)
@@ -51,12 +52,16 @@ def _kind_data(
         if idx == 0 or not trees:
             trees = [cluster_tree(d) for d in per_layer]
             widths = net.widths
+            maxima = max_cluster_distances(
+                trees, per_layer, criterion=ws.prune.criterion, reading=ws.prune.max_distance
+            )
     if not all_pairs:
         return None
     return {
         "all": np.concatenate(all_pairs),
         "layers": [np.concatenate(layer_pairs[k]) for k in sorted(layer_pairs)],
         "trees": trees,
+        "max_distances": maxima,
         "widths": widths,
     }
 
@@ -90,4 +95,5 @@ def distance_analysis(
         "summary": summary,
         "tau": float(ws.prune.tau),
         "criterion": ws.prune.criterion,
+        "max_distance": ws.prune.max_distance,
     }

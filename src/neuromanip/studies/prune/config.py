@@ -89,6 +89,12 @@ class PruneConfig(Knobs):
     criterion: Literal["eq3", "linkage"] = knob(
         "eq3", "cluster distance compared with d_tau: 'eq3' (the seed's Eq. 3) or 'linkage'"
     )
+    max_distance: Literal["layer", "network", "layer_pairwise", "network_pairwise"] = knob(
+        "layer",
+        "the 'maximum cluster distance' of d_tau = tau * max: of each layer's own tree, of "
+        "the whole network's trees, or the largest pairwise Eq. 2 distance of the layer or "
+        "of the network",
+    )
 
     def __post_init__(self) -> None:
         # Types first (a text from --set does not compare with a range), then one

@@ -103,9 +103,10 @@ def dendrograms(analysis: dict[str, Any], stem: Path) -> list[Path]:
                 color_threshold=0.0,
                 above_threshold_color=_COLOURS[kind],
             )
-            clusters = len(segment_tree(tree, tau, criterion=criterion))
+            reference = data["max_distances"][layer]  # the reading of the study's config
+            clusters = len(segment_tree(tree, tau, criterion=criterion, max_distance=reference))
             if criterion == "linkage":  # d_τ is on the dendrogram's own scale
-                ax.axhline(tau * float(tree[:, 2].max()), color="k", ls="--", lw=0.8)
+                ax.axhline(tau * reference, color="k", ls="--", lw=0.8)
             ax.set_title(
                 f"{kind}, layer {layer + 1}: {data['widths'][layer]} -> {clusters}", fontsize=7
             )

@@ -7,10 +7,14 @@ import numpy as np
 
 from neuromanip.analysis.sampling import sample_episode_observations
 from neuromanip.nets.mlp import MLPEnsemble
-from neuromanip.rl.dqn import DQNConfig
+from neuromanip.rl.dqn import CONFIRM_STREAM, DQNConfig
 from neuromanip.rl.validation import VALIDATION_EPISODES, run_greedy_episodes
 from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.seeds import EVAL_STREAM
+
+#: Index of the confirmation goals of a reduced network that needs no retraining (its
+#: retraining's own confirmations count up from 0 under the same seed).
+UNTRAINED_CONFIRM_INDEX = 1_000_000
 
 
 def total_neurons(widths: tuple[int, ...] | list[int]) -> int:
@@ -24,6 +28,15 @@ def evaluate(arm: ArmConfig, dqn: DQNConfig, net: MLPEnsemble, m: int) -> tuple[
     rng = np.random.default_rng([dqn.member_seed(m), EVAL_STREAM, 0])
     rewards = run_greedy_episodes(net, arm, [rng], VALIDATION_EPISODES)
     return int((rewards >= arm.success_reward).sum()), float(rewards.mean())
+
+
+def confirm(arm: ArmConfig, net: MLPEnsemble, seed: int) -> int:
+    """Successes of a one-member network on 300 goals never used before: the confirmation
+    test's stream (``rl.dqn.CONFIRM_STREAM``) under ``seed`` (a job's own retraining seed)
+    at an index no training reaches."""
+    rng = np.random.default_rng([seed, CONFIRM_STREAM, UNTRAINED_CONFIRM_INDEX])
+    rewards = run_greedy_episodes(net, arm, [rng], VALIDATION_EPISODES)
+    return int((rewards >= arm.success_reward).sum())
 
 
 def sample(arm: ArmConfig, net: MLPEnsemble, seed: int, episodes: int) -> np.ndarray:

@@ -6,6 +6,8 @@ to validation, and repeat on the retrained network.
 Cluster threshold: the seed's §5 compares the Eq. 3 distance of a cluster (the mean over
 all pairs inside it) with d_τ = τ · (the maximum cluster distance), so ``criterion`` is
 ``"eq3"`` by default; ``"linkage"`` (the UPGMA merge height) cuts deeper at the same τ.
+Which "maximum cluster distance" the seed means is ``max_distance``
+(``analysis.clustering.READINGS``).
 """
 
 from __future__ import annotations
@@ -24,7 +26,9 @@ def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int)
 
     def build() -> tuple[MLPEnsemble, dict[str, Any]]:
         obs = sample(ws.arm, net, sample_seed, ws.prune.sample_episodes)
-        result = prune_member(net, 0, obs, tau, criterion=ws.prune.criterion)
+        result = prune_member(
+            net, 0, obs, tau, criterion=ws.prune.criterion, reading=ws.prune.max_distance
+        )
         silent = [int((z == 0).sum()) for z in result.maxima]
         return result.net, {"tau": tau, "silent_neurons": silent}
 

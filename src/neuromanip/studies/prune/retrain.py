@@ -6,11 +6,14 @@ its retraining), ``retrain/<name>/`` (the resumable retraining) and finally
 ``steps/<name>.{json,safetensors}``; each is reused when a rerun finds it.
 
 Retraining (choices the seed leaves open): a reduced network that already passes needs
-none (``episodes_to_revalidate`` 0). Otherwise a fresh ``ReachTraining`` of one network
-with the reduced widths starts from the reduced weights with an empty replay memory and
-new Adam moments, exploring at the *end* temperature (the reduced network already
-encodes a policy, the high initial temperature would replace it by random behaviour),
-until it passes or ``retrain_budget_episodes`` are spent.
+none (``episodes_to_revalidate`` 0); "passes" is training's rule, so with
+``confirm_pass`` the reduced network must also pass a confirmation test on 300 goals
+never used before, and a retraining runs to a confirmed pass. Otherwise a fresh
+``ReachTraining`` of one network with the reduced widths starts from the reduced
+weights with an empty replay memory and new Adam moments, exploring at the *end*
+temperature (the reduced network already encodes a policy, the high initial temperature
+would replace it by random behaviour), until it passes or ``retrain_budget_episodes``
+are spent.
 """
 
 from __future__ import annotations
@@ -30,8 +33,8 @@ from neuromanip.run_folder import finite
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.config import PruneConfig
-from neuromanip.studies.prune.measure import evaluate, total_neurons
-from neuromanip.studies.reach.training import ReachTraining
+from neuromanip.studies.prune.measure import confirm, evaluate, total_neurons
+from neuromanip.studies.reach.training import ReachTraining, episodes_to_pass
 
 Build = Callable[[], tuple[MLPEnsemble, dict[str, Any]]]
 """A reduction: builds the reduced network and what it records about it."""
@@ -82,7 +85,7 @@ class Workspace:
             now = time.perf_counter()
             if now - last[0] >= 30.0:  # one line per 30 s of training
                 last[0] = now
-                done = sum(r.validated for r in run.records)
+                done = sum(run.counts(r) for r in run.records)
                 best = max(r.best_successes for r in run.records)
                 self.log(
                     f"  {folder.name}: {run.episodes_per_network} episodes, validated "
@@ -103,11 +106,12 @@ class Workspace:
         if final_json.exists() and final_net.exists():
             net, _ = load_network(final_net)
             return dict(json.loads(final_json.read_text())), net
-        record, reduced = self._reduce(name, m, source, build)
+        record, reduced = self._reduce(name, m, source, build, retrain_seed)
         if record["passed_without_retraining"]:
             ending = reduced
             record.update(
                 validated=True,
+                confirmed=self.dqn.confirm_pass,
                 episodes_to_revalidate=0,
                 episodes_retrained=0,
                 successes_after_retraining=record["successes_after_reduction"],
@@ -127,8 +131,12 @@ class Workspace:
             results = self.train(folder, dqn, reduced)
             ending, _ = load_network(folder / "policies" / "net0.safetensors")
             record.update(
-                validated=bool(results["validated"][0]),
-                episodes_to_revalidate=results["episodes_to_validate"][0],
+                validated=bool(results["passed"][0]),
+                confirmed=bool(results["confirmed"][0]),
+                first_pass=bool(results["validated"][0]),
+                episodes_to_revalidate=episodes_to_pass(results)[0],
+                episodes_to_first_pass=results["episodes_to_validate"][0],
+                confirmation_successes=results["confirmation_successes"][0],
                 episodes_retrained=int(results["env_steps_per_network"]) // self.arm.max_steps,
                 successes_after_retraining=int(results["successes"][0]),
                 retrain_s=float(results["wall_s"]),
@@ -138,7 +146,7 @@ class Workspace:
         return record, ending
 
     def _reduce(
-        self, name: str, m: int, source: MLPEnsemble, build: Build
+        self, name: str, m: int, source: MLPEnsemble, build: Build, seed: int
     ) -> tuple[dict[str, Any], MLPEnsemble]:
         """The reduction of a job and its paired accuracy before and after (cached)."""
         reduced_json = self.steps_dir / f"{name}_reduced.json"
@@ -165,6 +173,9 @@ class Workspace:
             "reduce_s": time.perf_counter() - start,
             **info,
         }
+        if self.dqn.confirm_pass and passes(after):  # the rule of training: confirm it
+            record["confirmation_successes"] = confirm(self.arm, reduced, seed)
+            record["passed_without_retraining"] = passes(record["confirmation_successes"])
         save_policy(reduced_file, reduced.state_dict(), self.arm)
         atomic_write_json(reduced_json, finite(record))
         return record, reduced

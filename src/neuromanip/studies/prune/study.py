@@ -75,7 +75,7 @@ from neuromanip.studies.prune.merge import reduction_steps
 from neuromanip.studies.prune.retrain import Workspace
 from neuromanip.studies.prune.summary import study_results
 from neuromanip.studies.prune.sweep import tau_sweep
-from neuromanip.studies.reach.training import adopt_training
+from neuromanip.studies.reach.training import adopt_training, adoption_problem
 
 STUDY_FILE = "study.json"
 
@@ -106,11 +106,16 @@ class PruneStudy:
         self.ws = Workspace(arm, dqn, prune, self.out, checkpoint_every_s)
         if log is not None:
             self.ws.log = log
+        adopt = trained is not None and not (self.out / "train" / "results.json").exists()
+        if adopt:  # refused before anything is written
+            problem = adoption_problem(Path(str(trained)), arm, dqn)
+            if problem is not None:
+                raise UserError(f"--trained: {problem}")
         self.folder = self._claim(resume, force)
         # Only after the study has claimed its folder (study.json): a folder holding
         # anything else is refused by _claim.
-        if trained is not None:
-            adopt_training(Path(trained), self.out / "train", arm, dqn)
+        if adopt:
+            adopt_training(Path(str(trained)), self.out / "train", arm, dqn)
 
     @property
     def trainings_run(self) -> int:
@@ -194,7 +199,7 @@ class PruneStudy:
             load_network(self.out / "train" / "policies" / f"net{m}.safetensors")[0]
             for m in range(self.dqn.networks)
         ]
-        validated = [bool(v) for v in trained["validated"]]
+        validated = [bool(v) for v in trained["passed"]]  # training's rule (confirmed)
         chosen = [
             m for m in range(self.dqn.networks) if validated[m] or self.prune.include_unvalidated
         ]

@@ -25,25 +25,45 @@ CAPTIONS: dict[str, str] = {
 }
 
 
+def _lowest(values: list[int | None]) -> str:
+    present = [v for v in values if v is not None]
+    return str(min(present)) if present else "–"
+
+
 def arm_rows(n_joints: int, width: int, r: dict[str, Any]) -> list[Row]:
-    """The report rows of one arm's training results ``r``."""
-    passed = sum(r["validated"])
-    tests = [t for t in r["test_successes"] if t is not None]
+    """The report rows of one arm's training results ``r``: the ✓ is the confirmed pass
+    (the paper's test and a confirmation on 300 goals never used before), the first pass
+    and its episodes beside it."""
+    counted, first = sum(r["passed"]), sum(r["validated"])
+    first_pass = f"first pass {first}/{r['networks']} (validation {min(r['successes'])}/300)"
+    if r["confirm_pass"]:
+        label = f"networks passing validation ({PAPER_PASS}), confirmed on 300 fresh goals"
+        ours = (
+            f"{counted}/{r['networks']} confirmed (confirmation "
+            f"{_lowest(r['confirmation_successes'])}/300, held-out "
+            f"{_lowest(r['test_successes'])}/300); {first_pass}"
+        )
+    else:
+        label = f"networks passing validation ({PAPER_PASS}), first pass (not confirmed)"
+        ours = f"{first_pass}, held-out {_lowest(r['test_successes'])}/300"
     rows = [
         Row(
-            f"{n_joints}-joint arm, width {width}: networks passing validation ({PAPER_PASS})",
+            f"{n_joints}-joint arm, width {width}: {label}",
             "all presented networks pass",
-            f"{passed}/{r['networks']} (validation {min(r['successes'])}/300, "
-            f"held-out {min(tests) if tests else '–'}/300)",
-            "meets" if passed == r["networks"] else "misses",
+            ours,
+            "meets" if counted == r["networks"] else "misses",
         )
     ]
-    if r["mean_episodes_to_validate"] is not None:
+    if r["mean_episodes_to_confirm"] is not None or r["mean_episodes_to_validate"] is not None:
+        to_confirm = r["mean_episodes_to_confirm"]
+        to_first = r["mean_episodes_to_validate"]
         rows.append(
             Row(
-                f"{n_joints}-joint arm: training duration (episodes to pass)",
+                f"{n_joints}-joint arm: training duration (episodes to the confirmed pass)",
                 "not stated as a number for this setting",
-                f"{r['mean_episodes_to_validate']:.0f} episodes, {r['wall_s']:.0f} s",
+                (f"{to_confirm:.0f} episodes" if to_confirm is not None else "not confirmed")
+                + (f" (first pass {to_first:.0f})" if to_first is not None else "")
+                + f", {r['wall_s']:.0f} s",
             )
         )
     if "mujoco_success_rate_mean" in r:

@@ -45,6 +45,11 @@ def arm_numbers(n_joints: int, r: dict[str, Any]) -> dict[str, Any]:
         f"{key}_validated_fraction": r["validated_fraction"],
         f"{key}_successes_min": min(r["successes"]),
         f"{key}_mean_episodes_to_validate": r["mean_episodes_to_validate"],
+        f"{key}_confirmed_fraction": r["confirmed_fraction"],
+        f"{key}_mean_episodes_to_confirm": r["mean_episodes_to_confirm"],
+        f"{key}_confirmation_successes_min": min(
+            (c for c in r["confirmation_successes"] if c is not None), default=None
+        ),
         f"{key}_wall_s": r["wall_s"],
         f"{key}_mujoco_success_rate": r.get("mujoco_success_rate_mean"),
         f"{key}_fast_success_rate": r.get("fast_success_rate_mean"),

@@ -1,12 +1,19 @@
 """Reaching study I (Feldotto et al. 2022, sections 3-5): train DQN networks on the
 planar arm until they pass the paper's validation test, with checkpoints and resume.
 
+A pass counts when it is confirmed (``DQNConfig.confirm_pass``, on by default): at the
+validation where the paper's test passes (≥ 279 of 300), a confirmation test on 300 goals
+never used before must pass too, else training goes on. The first pass is the paper's
+rule and a lucky draw can make it (networks passing at 279 scored 272 and 276 on fresh
+goals); results.json keeps both (``validated``/``episodes_to_validate`` the first pass,
+``confirmed``/``episodes_to_confirm`` the confirmed one, ``passed`` the one that counts).
+
 Run folder layout::
 
     config.json          resolved ArmConfig and DQNConfig
     metrics.jsonl        one line per training round (and validation results)
     checkpoint.safetensors  full training state (weights, Adam, replay, RNG), atomic
-    policies/net{m}.safetensors  each network's final (or first validated) weights
+    policies/net{m}.safetensors  each network's weights at its counted pass (else final)
     results.json         headline numbers (flat keys)
     figures/learning_curve.{png,svg}
 """
@@ -27,7 +34,7 @@ from neuromanip.errors import UserError
 from neuromanip.rl.dqn import DQNConfig, EnsembleDQN
 from neuromanip.rl.policy import save_policy
 from neuromanip.rl.validation import VALIDATION_EPISODES, required_successes
-from neuromanip.run_folder import RunFolder
+from neuromanip.run_folder import RunFolder, describe_fields, differing_fields
 from neuromanip.runs import (
     load_checkpoint,
     read_jsonl,
@@ -43,13 +50,22 @@ CHECKPOINT_KIND = "dqn-ensemble"
 
 @dataclasses.dataclass
 class MemberRecord:
-    """What is known of one network: when it passed and with how many successes."""
+    """What is known of one network: its first pass of the paper's test (``validated``,
+    ``successes``, ``episodes_to_validate``) and its confirmed pass: the paper's test and,
+    at the same validation, a confirmation test on 300 goals never used before both at
+    the pass mark (``confirmed``, ``confirmation_successes``, ``episodes_to_confirm``)."""
 
     validated: bool = False
     successes: int = 0
     episodes_to_validate: int | None = None
     test_successes: int | None = None
     best_successes: int = 0
+    confirmed: bool = False
+    confirmation_successes: int | None = None
+    successes_at_confirmation: int | None = None
+    episodes_to_confirm: int | None = None
+    confirmation_attempts: int = 0
+    best_confirmation_successes: int = 0
 
 
 class ReachTraining:
@@ -129,26 +145,53 @@ class ReachTraining:
         """Training episodes each network has run so far."""
         return self.agent.rounds * self.dqn.envs_per_network
 
+    def counts(self, record: MemberRecord) -> bool:
+        """Whether a network has passed by this run's rule (confirmed, or the first pass
+        where ``confirm_pass`` is off)."""
+        return record.confirmed if self.dqn.confirm_pass else record.validated
+
     def done(self) -> bool:
-        """All networks validated, or the episode budget spent."""
-        all_passed = all(r.validated for r in self.records)
+        """All networks passed by the run's rule, or the episode budget spent."""
+        all_passed = all(self.counts(r) for r in self.records)
         return all_passed or self.episodes_per_network >= self.dqn.budget_episodes
 
     def _validate(self) -> list[int]:
-        successes = self.agent.validate()
-        test = None
-        for m, (record, k) in enumerate(zip(self.records, successes, strict=True)):
-            record.best_successes = max(record.best_successes, int(k))
-            if record.validated or not self.agent.passes(int(k)):
-                continue
-            if test is None:  # a held-out test on fresh goals, reported beside the pass
-                test = self.agent.final_rewards(stream=2, index=0) >= self.arm.success_reward
-            record.validated = True
-            record.successes = int(k)
-            record.episodes_to_validate = self.episodes_per_network
-            record.test_successes = int(test[m].sum())
-            self.passed_states[m] = self.agent.online.member_state(m)
-        return [int(k) for k in successes]
+        successes = [int(k) for k in self.agent.validate()]
+        episodes = self.episodes_per_network
+        passing = [
+            m
+            for m, (r, k) in enumerate(zip(self.records, successes, strict=True))
+            if not self.counts(r) and self.agent.passes(k)
+        ]
+        for m in passing:
+            record, k = self.records[m], successes[m]
+            if not record.validated:  # the paper's rule: the first pass
+                record.validated = True
+                record.successes = k
+                record.episodes_to_validate = episodes
+        confirmation = self.agent.confirm() if passing and self.dqn.confirm_pass else None
+        counted = []
+        for m in passing:
+            record = self.records[m]
+            if confirmation is not None:
+                c = int(confirmation[m])
+                record.confirmation_attempts += 1
+                record.best_confirmation_successes = max(record.best_confirmation_successes, c)
+                if not self.agent.passes(c):
+                    continue
+                record.confirmed = True
+                record.confirmation_successes = c
+                record.successes_at_confirmation = successes[m]
+                record.episodes_to_confirm = episodes
+            counted.append(m)
+        if counted:  # a held-out test on fresh goals, reported beside the counted pass
+            test = self.agent.final_rewards(stream=2, index=0) >= self.arm.success_reward
+            for m in counted:
+                self.records[m].test_successes = int(test[m].sum())
+                self.passed_states[m] = self.agent.online.member_state(m)
+        for record, k in zip(self.records, successes, strict=True):
+            record.best_successes = max(record.best_successes, k)
+        return successes
 
     def run(self, progress: Any | None = None) -> dict[str, Any]:
         """Train until done; returns the results (also written to results.json)."""
@@ -187,6 +230,8 @@ class ReachTraining:
                 record.successes = record.best_successes
         episodes = [r.episodes_to_validate for r in self.records]
         passed_eps = [e for e in episodes if e is not None]
+        to_confirm = [r.episodes_to_confirm for r in self.records]
+        confirmed_eps = [e for e in to_confirm if e is not None]
         results: dict[str, Any] = {
             "n_joints": self.arm.n_joints,
             "width": self.dqn.width,
@@ -199,6 +244,16 @@ class ReachTraining:
             "episodes_to_validate": episodes,
             "validated_fraction": float(np.mean([r.validated for r in self.records])),
             "mean_episodes_to_validate": float(np.mean(passed_eps)) if passed_eps else None,
+            "confirm_pass": self.dqn.confirm_pass,
+            "confirmed": [r.confirmed for r in self.records],
+            "confirmation_successes": [r.confirmation_successes for r in self.records],
+            "best_confirmation_successes": [r.best_confirmation_successes for r in self.records],
+            "successes_at_confirmation": [r.successes_at_confirmation for r in self.records],
+            "episodes_to_confirm": to_confirm,
+            "confirmation_attempts": [r.confirmation_attempts for r in self.records],
+            "confirmed_fraction": float(np.mean([r.confirmed for r in self.records])),
+            "mean_episodes_to_confirm": float(np.mean(confirmed_eps)) if confirmed_eps else None,
+            "passed": [self.counts(r) for r in self.records],
             "wall_s": wall_s,
             "env_steps": self.agent.steps_per_arm * self.dqn.envs_per_network * self.dqn.networks,
             "env_steps_per_network": self.agent.steps_per_arm * self.dqn.envs_per_network,
@@ -248,6 +303,31 @@ class ReachTraining:
         }
 
 
+def episodes_to_pass(results: dict[str, Any]) -> list[int | None]:
+    """Episodes per network to the pass that counts in a training's ``results``: the
+    confirmed pass, or the first pass where the run had ``confirm_pass`` off."""
+    key = "episodes_to_confirm" if results["confirm_pass"] else "episodes_to_validate"
+    return list(results[key])
+
+
+def adoption_problem(source: Path, arm: ArmConfig, dqn: DQNConfig) -> str | None:
+    """Why ``source`` cannot lend its networks to a run of (arm, dqn), in one line (None:
+    it can: a finished ``ReachTraining`` of exactly that configuration)."""
+    if not (source / "results.json").exists():
+        return f"{str(source)!r} holds no finished training (no results.json)"
+    try:
+        saved = json.loads((source / "config.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return f"{str(source)!r} has no readable config.json"
+    wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
+    differ = differing_fields(saved, wanted)
+    if differ:
+        return (
+            f"the training in {str(source)!r} differs in {describe_fields(differ, saved, wanted)}"
+        )
+    return None
+
+
 def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -> bool:
     """Copy a finished ``ReachTraining`` run (results.json, config.json, policies/) into
     ``target`` when its configuration equals (arm, dqn) and ``target`` has none yet.
@@ -255,15 +335,9 @@ def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -
     Used to reuse the networks of ``reproduce``'s reach part (``PruneStudy(trained=...)``);
     returns whether it copied.
     """
-    if (target / "results.json").exists() or not (source / "results.json").exists():
-        return False
-    try:
-        saved = json.loads((source / "config.json").read_text())
-    except (OSError, json.JSONDecodeError):
+    if (target / "results.json").exists() or adoption_problem(source, arm, dqn) is not None:
         return False
     wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
-    if saved != wanted:
-        return False
     folder = RunFolder(target, wanted, resume=True)
     (target / "policies").mkdir(parents=True, exist_ok=True)
     for m in range(dqn.networks):
