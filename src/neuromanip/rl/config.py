@@ -38,6 +38,11 @@ class DQNConfig(Knobs):
     )
     reward_shift: float = knob(1.0, "learning reward is (r - shift) * scale")
     reward_scale: float = knob(10.0, "learning reward is (r - shift) * scale")
+    learning_starts_rounds: int = knob(
+        1,
+        "rounds whose transitions fill the replay memory before the first update",
+        range=(1, 1000),
+    )
     validate_every: int = knob(2, "rounds (each: one episode per arm) between validations")
     confirm_pass: bool = knob(
         True,

@@ -135,7 +135,7 @@ class EnsembleDQN:
         act_hist = torch.empty(steps, m, b, n, dtype=torch.int64)
         rew_hist = torch.empty(steps, m, b, dtype=torch.float64)
         obs = torch.as_tensor(self.arms.observe(), dtype=torch.float32).reshape(m, b, -1)
-        learning_starts = b * steps
+        learning_starts = c.learning_starts_rounds * b * steps
         for t in range(steps):
             obs_hist[t] = obs
             with torch.no_grad():

@@ -74,6 +74,19 @@ class PruneConfig(Knobs):
         "training episodes per retraining before it counts as not revalidated",
         range=(1, 100_000_000),
     )
+    retrain_learning_rate: float = knob(
+        1e-3, "Adam step size of a retraining (training's default: 1e-3)", range=(1e-7, 1.0)
+    )
+    retrain_temperature: float = knob(
+        0.02,
+        "softmax temperature a retraining explores at, constant (training's end value: 0.02)",
+        range=(1e-6, 10.0),
+    )
+    retrain_warmup_rounds: int = knob(
+        1,
+        "rounds of the reduced network's own episodes in the replay before the first update",
+        range=(1, 1000),
+    )
     sweep_tau: bool = knob(False, "also run one reduction step per tau in sweep_taus (Fig. 4A)")
     sweep_taus: tuple[float, ...] = knob(
         SWEEP_TAUS, "tau values of the sweep (paper: 0-0.4)", range=(0.0, 1.0)

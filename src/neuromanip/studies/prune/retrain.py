@@ -125,7 +125,10 @@ class Workspace:
                 networks=1,
                 seed=retrain_seed,
                 budget_episodes=self.prune.retrain_budget_episodes,
-                temperature_start=self.dqn.temperature_end,
+                learning_rate=self.prune.retrain_learning_rate,
+                temperature_start=self.prune.retrain_temperature,
+                temperature_end=self.prune.retrain_temperature,
+                learning_starts_rounds=self.prune.retrain_warmup_rounds,
             )
             folder = self.out / "retrain" / name
             results = self.train(folder, dqn, reduced)
