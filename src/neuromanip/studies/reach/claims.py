@@ -25,6 +25,11 @@ CAPTIONS: dict[str, str] = {
 }
 
 
+def _mean(values: list[float | None]) -> float | None:
+    present = [v for v in values if v is not None]
+    return sum(present) / len(present) if present else None
+
+
 def _lowest(values: list[int | None]) -> str:
     present = [v for v in values if v is not None]
     return str(min(present)) if present else "–"
@@ -57,13 +62,19 @@ def arm_rows(n_joints: int, width: int, r: dict[str, Any]) -> list[Row]:
     if r["mean_episodes_to_confirm"] is not None or r["mean_episodes_to_validate"] is not None:
         to_confirm = r["mean_episodes_to_confirm"]
         to_first = r["mean_episodes_to_validate"]
+        wall_confirm = _mean(r.get("wall_s_to_confirm", []))
+        wall_first = _mean(r.get("wall_s_to_validate", []))
+        ours = f"{to_confirm:.0f} episodes" if to_confirm is not None else "not confirmed"
+        if wall_confirm is not None:
+            ours += f" in {wall_confirm:.0f} s"
+        if to_first is not None:
+            ours += f" (first pass {to_first:.0f}"
+            ours += f" in {wall_first:.0f} s)" if wall_first is not None else ")"
         rows.append(
             Row(
                 f"{n_joints}-joint arm: training duration (episodes to the confirmed pass)",
                 "not stated as a number for this setting",
-                (f"{to_confirm:.0f} episodes" if to_confirm is not None else "not confirmed")
-                + (f" (first pass {to_first:.0f})" if to_first is not None else "")
-                + f", {r['wall_s']:.0f} s",
+                ours + f"; run {r['wall_s']:.0f} s",
             )
         )
     if "mujoco_success_rate_mean" in r:

@@ -66,6 +66,8 @@ class MemberRecord:
     episodes_to_confirm: int | None = None
     confirmation_attempts: int = 0
     best_confirmation_successes: int = 0
+    wall_s_to_validate: float | None = None
+    wall_s_to_confirm: float | None = None
 
 
 class ReachTraining:
@@ -94,6 +96,7 @@ class ReachTraining:
         self.records = [MemberRecord() for _ in range(dqn.networks)]
         self.passed_states: dict[int, dict[str, torch.Tensor]] = {}
         self.wall_before_s = 0.0
+        self._started = time.perf_counter()
         self.folder = RunFolder(self.out, self.config_json, resume=resume, force=force)
         if self.folder.resumed and self.checkpoint_path.exists():
             self._load_checkpoint()
@@ -169,6 +172,7 @@ class ReachTraining:
                 record.validated = True
                 record.successes = k
                 record.episodes_to_validate = episodes
+                record.wall_s_to_validate = self._wall_s()
         confirmation = self.agent.confirm() if passing and self.dqn.confirm_pass else None
         counted = []
         for m in passing:
@@ -183,6 +187,7 @@ class ReachTraining:
                 record.confirmation_successes = c
                 record.successes_at_confirmation = successes[m]
                 record.episodes_to_confirm = episodes
+                record.wall_s_to_confirm = self._wall_s()
             counted.append(m)
         if counted:  # a held-out test on fresh goals, reported beside the counted pass
             test = self.agent.final_rewards(stream=2, index=0) >= self.arm.success_reward
@@ -193,10 +198,14 @@ class ReachTraining:
             record.best_successes = max(record.best_successes, k)
         return successes
 
+    def _wall_s(self) -> float:
+        """Wall seconds of training so far, over every process of the run."""
+        return self.wall_before_s + time.perf_counter() - self._started
+
     def run(self, progress: Any | None = None) -> dict[str, Any]:
         """Train until done; returns the results (also written to results.json)."""
         torch.set_num_threads(self.dqn.torch_threads)
-        start = time.perf_counter()
+        start = self._started = time.perf_counter()
         last_checkpoint = start
         while not self.done():
             stats = self.agent.run_round()
@@ -251,6 +260,8 @@ class ReachTraining:
             "successes_at_confirmation": [r.successes_at_confirmation for r in self.records],
             "episodes_to_confirm": to_confirm,
             "confirmation_attempts": [r.confirmation_attempts for r in self.records],
+            "wall_s_to_validate": [r.wall_s_to_validate for r in self.records],
+            "wall_s_to_confirm": [r.wall_s_to_confirm for r in self.records],
             "confirmed_fraction": float(np.mean([r.confirmed for r in self.records])),
             "mean_episodes_to_confirm": float(np.mean(confirmed_eps)) if confirmed_eps else None,
             "passed": [self.counts(r) for r in self.records],
