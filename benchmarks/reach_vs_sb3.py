@@ -15,13 +15,16 @@ triplets), final reward >= 0.9, a pass at >= 279 successes (``passes``).
   32 arms, validated every 2 rounds = 3,840 env steps), until it passes.
 * PPO (the main peer): ``MultiDiscrete`` actions natively, on
   ``gymnasium.make("neuromanip/ReachPlanar-v0", n_joints=n)``, 16 envs (``make_vec_env``),
-  the paper's network as policy and as value network (separate), SB3's other defaults
-  (n_steps 2048, batch 64, 10 epochs, Adam 3e-4, gamma 0.99, GAE 0.95, clip 0.2). Its
-  greedy action per joint is the argmax of that joint's 3 action logits, which
+  the paper's network as policy and as value network (separate), n_steps 256 and batch
+  256 (4,096 steps and 16 minibatches per update), SB3's other defaults (10 epochs, Adam
+  3e-4, gamma 0.99, GAE 0.95, clip 0.2). n_steps and batch were chosen on tuning runs
+  separate from the measured one (``results/reach_vs_sb3_ppo_tuning.json``: 900 s each,
+  two at a time; the SB3 defaults n_steps 2048 / batch 64 reached 22/300 in 1,200 s,
+  512/512 195/300, 256/256 274/300, 128/128 220/300, 256/256 with Adam 1e-3 129/300).
+  Its greedy action per joint is the argmax of that joint's 3 action logits, which
   ``greedy_actions`` computes from the concatenated logits, so it is SB3's deterministic
-  action. It is validated after every policy update (its policy changes only there,
-  every 16 x 2048 = 32,768 env steps) until it passes, ``--ppo-max-steps`` are spent or
-  ``--ppo-wall-s`` have passed.
+  action. It is validated after every policy update until a confirmed pass,
+  ``--ppo-max-steps`` are spent or ``--ppo-wall-s`` have passed.
 * SB3 DQN (optional, ``--dqn-wall-s`` > 0): actions flattened to Discrete(3**n); it never
   passed before (best 201/300 in 600 s: ``results/reach_vs_sb3_600s.json``), so the
   default run leaves it out.
@@ -316,10 +319,10 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=48)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--ppo-envs", type=int, default=16)
-    parser.add_argument("--ppo-max-steps", type=int, default=1_200_000)
-    parser.add_argument("--ppo-wall-s", type=float, default=1_200.0)
-    parser.add_argument("--ppo-n-steps", type=int, default=2048, help="steps per env per update")
-    parser.add_argument("--ppo-batch-size", type=int, default=64)
+    parser.add_argument("--ppo-max-steps", type=int, default=4_000_000)
+    parser.add_argument("--ppo-wall-s", type=float, default=2_700.0)
+    parser.add_argument("--ppo-n-steps", type=int, default=256, help="steps per env per update")
+    parser.add_argument("--ppo-batch-size", type=int, default=256)
     parser.add_argument("--ppo-learning-rate", type=float, default=3e-4)
     parser.add_argument("--ppo-only", action="store_true", help="tuning runs: PPO alone")
     parser.add_argument("--dqn-wall-s", type=float, default=0.0, help="0: leave SB3 DQN out")
