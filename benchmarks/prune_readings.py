@@ -105,7 +105,7 @@ def main() -> None:
             row["mean_successes_after"] = float(
                 np.mean([n["successes_after"] for n in row["networks"]])
             )
-    command = shlex.join(["python", *sys.argv])
+    command = shlex.join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *sys.argv[1:]])
     if os.nice(0):
         command = f"nice -n {os.nice(0)} {command}"
     out = args.out or Path(f"benchmarks/results/prune_readings_w{dqn.widths[0]}.json")

@@ -96,7 +96,7 @@ def main() -> None:
     arm = ArmConfig(n_joints=3)
     dqn = DQNConfig(width=args.width, networks=args.networks, seed=0)
     base = PruneConfig(tau=args.tau, steps=1, max_layer_removals=0, analysis_episodes=20)
-    command = shlex.join(["python", *sys.argv])
+    command = shlex.join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *sys.argv[1:]])
     if os.nice(0):
         command = f"nice -n {os.nice(0)} {command}"
     rows: dict[str, Any] = {}

@@ -332,7 +332,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     niceness = os.nice(0)
-    command = shlex.join(["python", *sys.argv])
+    command = shlex.join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *sys.argv[1:]])
     if niceness:
         command = f"nice -n {niceness} {command}"
     arm = ArmConfig(n_joints=args.joints)
