@@ -44,7 +44,7 @@ def _progress_callback(console_progress: Any, task: Any) -> Callable[[Any], None
         console_progress.update(
             task,
             completed=training.episodes_per_network,
-            description=f"validated {done}/{len(training.records)}, best {best}/300",
+            description=f"passed {done}/{len(training.records)}, best {best}/300",
         )
 
     return update
@@ -145,9 +145,11 @@ def reach_train(
     transfer_text = ""
     if "mujoco_success_rate_mean" in results:
         transfer_text = f"; MuJoCo transfer success {results['mujoco_success_rate_mean']:.2f}"
+    rule = "confirmed" if results["confirm_pass"] else "validated (first pass)"
     typer.echo(
-        f"validated {sum(results['validated'])}/{results['networks']} networks "
-        f"in {results['wall_s']:.1f} s{transfer_text}; results: {out / 'results.json'}"
+        f"{rule} {sum(results['passed'])}/{results['networks']} networks "
+        f"(first pass {sum(results['validated'])}) in {results['wall_s']:.1f} s"
+        f"{transfer_text}; results: {out / 'results.json'}"
     )
 
 
