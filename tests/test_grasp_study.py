@@ -25,6 +25,8 @@ TINY = [
     "curl_repeats=1",
     "grasp_repeats=1",
     "new_object_experiments=3",
+    "new_object_max_experiments=4",
+    "expected_reward_trials=2",
     "slip_hidden_sweep=[6]",
     "slip_seeds=1",
     "slip_max_epochs=300",
@@ -44,6 +46,10 @@ REQUIRED = (
     "hardness_test_assignment_distance",
     "new_object_retrain_s",
     "new_object_experiments",
+    "paper_optimum_rate_after_15",
+    "non_slipping_rate_after_15",
+    "strict_optimum_rate_after_15",
+    "new_object_total_s",
 )
 
 
@@ -78,7 +84,7 @@ def test_run_folder_and_required_keys(run: Path) -> None:
     for claim in CLAIMS:  # the paper's numbers are typed once, in claims.PAPER
         if claim.target is not None:
             assert claim.target in PAPER.values(), claim.key
-    assert results["new_object_experiments"] == 3 and results["hardness_neurons"] == 6
+    assert results["new_object_curls_recorded"] == 3 and results["hardness_neurons"] == 6
     assert 0.0 <= results["slip_accuracy"] <= 1.0
     assert 0.0 <= results["optimal_grasp_rate_after_15"] <= 1.0
     assert len(results["optimal_action_per_class"]) == 6
@@ -95,8 +101,18 @@ def test_run_folder_and_required_keys(run: Path) -> None:
         "classes_where_reward_ranks_optimal_first",
         "slip_test_best_possible_accuracy",
         "slip_train_sse_on_trials",
+        "paper_optimum_definition",
+        "expected_reward_per_class_action",
+        "paper_optimum_margin_per_class",
+        "rpn_sweep_boltzmann",
+        "grip_cost_scan",
+        "vision_grip_cost_scan",
+        "strict_optimum_rate_after_15_grip_reward",
+        "strict_optimum_rate_after_15_vision_grip_reward",
+        "new_object_neuron_moves",
     ):
         assert key in results, key
+    assert results["expected_reward_trials_per_object_action"] == 2
     # The paper's network can do no better than the majority label of each input pattern.
     assert results["slip_train_accuracy"] <= results["slip_train_best_possible_accuracy"] + 1e-12
     # The strict optimum's mean reward is never above the best action's.
@@ -111,10 +127,56 @@ def test_run_folder_and_required_keys(run: Path) -> None:
     assert set(results["rpn_epochs_sweep"]) == {"epochs1", "epochs10"}
     table = (run / "ours_vs_paper.md").read_text()
     assert "| slip network: mean output with slip | 0.9863 |" in table
+    assert "| the grasp r ranks best (the paper's optimum) chosen after 15" in table
     stages = [r.get("stage") for r in read_jsonl(run / "metrics.jsonl")]
     assert {"data", "hardness", "slip", "rpn_sweep", "learner"} <= set(stages)
-    for phase in ("data", "hardness", "slip", "ground_truth", "grasping"):
+    assert {"new_object", "expected_reward"} <= set(stages)
+    phases = ("data", "hardness", "new_object", "slip", "ground_truth", "expected_reward")
+    for phase in (*phases, "grasping"):
         assert (run / "phases" / f"{phase}.json").is_file(), phase
+
+
+@pytest.mark.slow
+def test_the_headline_is_the_paper_goal_of_the_chosen_selector(run: Path) -> None:
+    r = json.loads((run / "results.json").read_text())
+    scores = r["rpn_selector_tuning_score"]
+    assert r["rpn_selector"] == max(scores, key=scores.get) and r["rpn_selector_tuned"]
+    learner = {"proportional": "rpn", "boltzmann": "rpn_boltzmann"}[r["rpn_selector"]]
+    assert r["paper_optimum_rate_after_15"] == r[f"{learner}_paper_rate_after_15"]
+    assert r["non_slipping_rate_after_15"] == r[f"{learner}_no_slip_rate_after_15"]
+    assert r["strict_optimum_rate_after_15"] == r[f"{learner}_optimal_rate_after_15"]
+    assert r["strict_optimum_rate_after_15"] == r["optimal_grasp_rate_after_15"]
+    assert r["paper_optimum_rate_after_15_proportional"] == r["rpn_paper_rate_after_15"]
+    assert r["paper_optimum_rate_after_15_boltzmann"] == r["rpn_boltzmann_paper_rate_after_15"]
+    # Ties within noise only add actions: the tied set holds the top set, so its rate is
+    # at least the top set's; every class with data has a best action.
+    assert r["paper_optimum_rate_after_15"] >= r["paper_optimum_top_rate_after_15"] - 1e-12
+    for tied, top in zip(
+        r["paper_optimum_actions_per_class"],
+        r["paper_optimum_top_actions_per_class"],
+        strict=True,
+    ):
+        assert (tied is None) == (top is None)
+        assert tied is None or (top and set(top) <= set(tied))
+    lam = r["grip_cost_for_strict_optimum"]
+    assert r["grip_reward_classes_ranking_strict_first"] == r["grip_cost_scan"][f"{lam:g}"]["first"]
+
+
+@pytest.mark.slow
+def test_the_new_object_counts_curls_until_its_neuron_settles(run: Path) -> None:
+    r = json.loads((run / "results.json").read_text())
+    k, moves, tol = (
+        r["new_object_experiments"],
+        r["new_object_neuron_moves"],
+        r["new_object_settle_tolerance"],
+    )
+    assert 1 <= k <= 4 and len(moves) == r["new_object_curls_to_confirm"] - 1
+    if r["new_object_settled"]:  # the 2 moves after curl k are below the tolerance
+        assert r["new_object_curls_to_confirm"] == k + 2
+        assert all(m < tol for m in moves[k - 1 : k + 1])
+    else:
+        assert k == r["new_object_curls_to_confirm"] == 4
+    assert r["new_object_total_s"] == pytest.approx(8.0 * k + r["new_object_settled_retrain_s"])
 
 
 @pytest.mark.slow
@@ -130,6 +192,10 @@ def test_checkpoints_are_safetensors_and_resume_reuses_the_data(run: Path) -> No
     assert tensors["trials.touch_n"].shape[1:] == (32, 36)  # 31 samples + t = 0, 36 sensors
     assert meta["release_sample"] == 21
     load_checkpoint(run / "checkpoints" / "slip.safetensors", kind="grasp-slip")
+    tensors, _ = load_checkpoint(
+        run / "checkpoints" / "reward_trials.safetensors", kind="grasp-reward-trials"
+    )
+    assert tensors["reward.action"].shape == (8 * 8 * 2,)  # 8 objects x 8 actions x 2
     before = json.loads((run / "results.json").read_text())
     again = _invoke("--out", str(run), "--seed", "3")
     assert again.exit_code == 2 and "--force" in again.output  # type: ignore[attr-defined]
@@ -141,6 +207,8 @@ def test_checkpoints_are_safetensors_and_resume_reuses_the_data(run: Path) -> No
         "slip_accuracy",
         "optimal_grasp_rate_after_15",
         "hardness_test_assignment_distance",
+        "paper_optimum_rate_after_15",
+        "new_object_experiments",
     ):
         assert after[key] == before[key], key  # seeded: the same numbers
     changed = _invoke("--out", str(run), "--seed", "4", "--resume")
@@ -158,6 +226,15 @@ def test_bad_input_is_one_line_and_status_2(tmp_path: Path) -> None:
         app, ["grasp", "--out", str(tmp_path / "r2"), "--set", "rpn_runs=-1"]
     )
     assert result.exit_code == 2 and "rpn_runs" in result.output
+    result = CliRunner().invoke(
+        app,
+        ["grasp", "--out", str(tmp_path / "r4"), "--set", "new_object_settle_patience=20"],
+    )
+    assert result.exit_code == 2, result.output
+    assert "new_object_settle_patience=20 must be below new_object_max_experiments=20" in (
+        result.output
+    )
+    assert not (tmp_path / "r4").exists()
     result = CliRunner().invoke(app, ["grasp", "--out", str(tmp_path / "r3"), "--scale", "huge"])
     assert result.exit_code == 2 and "'huge' is not one of" in result.output
     assert "smoke" in result.output and "paper" in result.output

@@ -85,9 +85,10 @@ def grasp(
             mjcf_path=mjcf,
         )
     typer.echo(
-        f"optimal grasp after {study.rpn_iterations}: "
-        f"{_fmt(results['optimal_grasp_rate_after_15'], '.3f')} "
-        f"(paper {PAPER['optimal_grasp_rate_after_15']}); slip outputs "
+        f"the grasp r ranks best, chosen after {study.rpn_iterations}: "
+        f"{_fmt(results['paper_optimum_rate_after_15'], '.3f')} "
+        f"(paper {PAPER['optimal_grasp_rate_after_15']}); least-force holding grasp "
+        f"{_fmt(results['strict_optimum_rate_after_15'], '.3f')}; slip outputs "
         f"{_fmt(results['slip_mean_output_with_slip'], '.4f')} / "
         f"{_fmt(results['slip_mean_output_without_slip'], '.4f')} (paper "
         f"{PAPER['slip_mean_output_with_slip']} / {PAPER['slip_mean_output_without_slip']}); "

@@ -22,7 +22,7 @@ PAPER: dict[str, float] = {
     "optimal_grasp_rate_after_15": 0.975,
     "new_object_experiments": 10,
     "new_object_epochs": 500,
-    "new_object_retrain_s_at_most": 60.0,
+    "new_object_retrain_s_at_most": 60.0,  # "all of which": the curls and the retraining
     "slip_best_learning_rate": 1.01,
     "slip_best_hidden": 6,
     "hardness_neurons": 6,
@@ -32,6 +32,8 @@ PAPER: dict[str, float] = {
 
 OPTIMAL_RATE = PAPER["optimal_grasp_rate_after_15"]
 """The 97.5 % of section 2.3.1: the level the learners' curves are counted to."""
+ONE_TRIAL = 0.025
+"""97.5 % is 39 of 40 trials: one trial of 40 is the resolution of the paper's number."""
 
 CLAIMS: tuple[Claim, ...] = (
     Claim(
@@ -60,17 +62,28 @@ CLAIMS: tuple[Claim, ...] = (
         fmt="{:.0f}",
     ),
     Claim(
-        "optimal_grasp_rate_after_15",
-        "optimal (least-force, holding) grasp chosen after 15 iterations",
+        "paper_optimum_rate_after_15",
+        "the grasp r ranks best (the paper's optimum) chosen after 15 iterations "
+        "(selector chosen on tuning runs)",
         f"{OPTIMAL_RATE}",
         OPTIMAL_RATE,
         "near",
+        tol=ONE_TRIAL,
     ),
     Claim(
-        "classes_where_reward_ranks_optimal_first",
-        "classes where r ranks the least-force holding grasp first",
+        "non_slipping_rate_after_15",
+        "beside it: a non-slipping grasp chosen after 15",
         "—",
-        fmt="{:.0f}",
+    ),
+    Claim(
+        "paper_optimum_rate_after_15_proportional",
+        "the paper's optimum after 15, proportional selector P = M / Σ M",
+        "—",
+    ),
+    Claim(
+        "paper_optimum_rate_after_15_boltzmann",
+        "the paper's optimum after 15, Boltzmann selector",
+        "—",
     ),
     Claim(
         "success_grasp_rate_after_15",
@@ -78,18 +91,47 @@ CLAIMS: tuple[Claim, ...] = (
         "—",
     ),
     Claim(
-        "no_slip_grasp_rate_after_15",
-        "a non-slipping grasp chosen after 15 (what r rewards)",
-        "—",
+        "strict_optimum_rate_after_15",
+        "beyond the paper: the least-force holding grasp (our stricter goal) after 15, reward r",
+        f"— (ours ≥ {OPTIMAL_RATE})",
+        OPTIMAL_RATE,
+        "at_least",
     ),
     Claim(
-        "rpn_boltzmann_no_slip_rate_after_15",
-        "a non-slipping grasp chosen after 15, Boltzmann selector (beyond)",
+        "reward_classes_ranking_strict_first",
+        "classes where the expected r ranks the least-force holding grasp first",
         "—",
+        fmt="{:.0f}",
+    ),
+    Claim(
+        "strict_optimum_rate_after_15_grip_reward",
+        "beyond: the least-force holding grasp after 15, reward r − λ · grip reading",
+        f"— (ours ≥ {OPTIMAL_RATE})",
+        OPTIMAL_RATE,
+        "at_least",
+    ),
+    Claim(
+        "grip_reward_classes_ranking_strict_first",
+        "classes where the expected r − λ · grip reading ranks it first (best λ scanned)",
+        "—",
+        fmt="{:.0f}",
+    ),
+    Claim(
+        "strict_optimum_rate_after_15_vision_grip_reward",
+        "beyond: the same, reward from the camera's slip label − λ · grip reading",
+        f"— (ours ≥ {OPTIMAL_RATE})",
+        OPTIMAL_RATE,
+        "at_least",
+    ),
+    Claim(
+        "vision_grip_reward_classes_ranking_strict_first",
+        "classes where that reward ranks it first (best λ scanned)",
+        "—",
+        fmt="{:.0f}",
     ),
     Claim(
         "new_object_experiments",
-        "new object: experiments to relearn",
+        "new object: curls until its neuron settles",
         f"≈ {PAPER['new_object_experiments']}",
         PAPER["new_object_experiments"],
         "at_most",
@@ -102,11 +144,17 @@ CLAIMS: tuple[Claim, ...] = (
         fmt="{:.0f}",
     ),
     Claim(
-        "new_object_retrain_s",
-        "new object: retraining time",
+        "new_object_total_s",
+        "new object: those curls (simulated, 8 s each) + the retraining",
         f"< {PAPER['new_object_retrain_s_at_most']:g} s",
         PAPER["new_object_retrain_s_at_most"],
         "at_most",
+        fmt="{:.1f} s",
+    ),
+    Claim(
+        "new_object_retrain_s",
+        "new object: the 500 retraining epochs alone (wall clock)",
+        "—",
         fmt="{:.2f} s",
     ),
     Claim(
@@ -115,7 +163,8 @@ CLAIMS: tuple[Claim, ...] = (
         "qualitative",
     ),
 )
-"""The ours-vs-paper rows, in the order of the seed's sections."""
+"""The ours-vs-paper rows, in the order of the seed's sections. The paper's own goals are
+marked against its numbers; ours ("beyond") against a goal of our own, said so."""
 
 CAPTIONS = {
     "fig3_hardness": "Figure 3: curling features and the competitive layer's hardness classes.",

@@ -56,14 +56,53 @@ class GraspStudyConfig(Knobs):
         "beyond the paper: lambda of r = -2 S + 1 - lambda * mean finger reading / 127",
         range=(0.0, 10.0),
     )
+    expected_reward_trials: int = knob(
+        10,
+        "fresh grasp trials per training object and action estimating each action's "
+        "expected r, which defines the paper's optimum",
+        range=(2, 10**5),
+    )
+    tune_selector: bool = knob(
+        True,
+        "choose the stochastic action selector (proportional or boltzmann) on the tuning "
+        "runs; false: use RPNConfig.selector",
+    )
+    grip_cost_scan: tuple[float, ...] = knob(
+        (0.0, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0),
+        "beyond the paper: the lambdas of r - lambda * grip reading / 127 whose expected "
+        "values are ranked to find a reward that singles out the least-force grasp",
+        range=(0.0, 100.0),
+    )
+    new_object_max_experiments: int = knob(
+        20,
+        "curls of the new object at most while its neuron settles (each followed by the "
+        "500-epoch retraining)",
+        range=(2, 1000),
+    )
+    new_object_settle_fraction: float = knob(
+        0.05,
+        "the new neuron has settled when each further curl moves it less than this "
+        "fraction of the trained neurons' spacing",
+        range=(1e-6, 1.0),
+    )
+    new_object_settle_patience: int = knob(
+        2, "further curls that must each move the new neuron less", range=(1, 100)
+    )
     torch_threads: int = knob(1, "torch intra-op threads", range=(1, 256))
 
     def check(self) -> None:
-        """The sweeps need at least one value each."""
+        """The sweeps and the scan need a value each; the settling needs room for its patience."""
         if not self.slip_hidden_sweep:
             raise UserError("GraspStudyConfig: slip_hidden_sweep=() needs at least one width")
         if not self.rpn_sweep_eta or not self.rpn_sweep_beta:
             raise UserError("GraspStudyConfig: the RPN sweep needs at least one eta and one beta")
+        if not self.grip_cost_scan:
+            raise UserError("GraspStudyConfig: grip_cost_scan=() needs at least one lambda")
+        if self.new_object_settle_patience >= self.new_object_max_experiments:
+            raise UserError(
+                f"GraspStudyConfig: new_object_settle_patience={self.new_object_settle_patience}"
+                f" must be below new_object_max_experiments={self.new_object_max_experiments}"
+            )
 
     @classmethod
     def smoke(cls, **overrides: Any) -> GraspStudyConfig:
@@ -79,6 +118,8 @@ class GraspStudyConfig(Knobs):
             "rpn_sweep_eta": (1.0,),
             "rpn_sweep_beta": (1.0,),
             "learner_iterations": 15,
+            "expected_reward_trials": 2,
+            "new_object_max_experiments": 6,
         }
         return cls(**{**base, **overrides})
 
@@ -98,5 +139,7 @@ class GraspStudyConfig(Knobs):
             "slip_max_epochs": 20000,
             "raw_epochs": 3000,
             "rpn_runs": 200,
+            "expected_reward_trials": 40,
+            "new_object_max_experiments": 30,
         }
         return cls(**{**base, **overrides})

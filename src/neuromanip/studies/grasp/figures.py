@@ -132,17 +132,23 @@ def fig7_rpn_weights(
 
 
 def learners(folder: Path, curves: dict[str, Curves], rpn_iterations: int) -> None:
-    """P(optimal) and P(a non-slipping action) over iterations for every learner."""
-    fig, axes = new_figure(10.0, 3.6)
+    """P(the paper's optimum), P(the strict optimum) and P(a non-slipping action) over
+    iterations for every learner."""
+    goals = (
+        ("paper", "the paper's optimum (best expected r)"),
+        ("optimal", "the strict optimum (least force)"),
+        ("no_slip", "a non-slipping action"),
+    )
+    fig, axes = new_figure(13.0, 3.8)
     fig.clf()
-    axes = fig.subplots(1, 2, sharey=True)
+    axes = fig.subplots(1, len(goals), sharey=True)
     for name, res in curves.items():
-        axes[0].plot(res["optimal"].mean(axis=(0, 1)), label=name)
-        axes[1].plot(res["no_slip"].mean(axis=(0, 1)), label=name)
-    for ax, what in zip(axes, ("the optimal action", "a non-slipping action"), strict=True):
+        for ax, (goal, _) in zip(axes, goals, strict=True):
+            ax.plot(res[goal].mean(axis=(0, 1)), label=name, lw=1)
+    for ax, (_, what) in zip(axes, goals, strict=True):
         ax.axhline(OPTIMAL_RATE, color="k", ls="--", lw=0.8)
         ax.axvline(rpn_iterations, color="k", ls=":", lw=0.8)
         ax.set_xlabel("iterations per class")
-        ax.set_title(f"P(choose {what})")
+        ax.set_title(f"P(choose {what})", fontsize=9)
     axes[0].legend(fontsize=6)
     save_figure(fig, folder / "learners")

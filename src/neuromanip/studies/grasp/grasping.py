@@ -2,20 +2,23 @@
 
 The classified RPN follows steps 1–8 of the seed (``nets/rpn.py``): RC = M + β r
 unclipped, ``epochs_per_iteration`` back-propagation epochs on it per grasp, one grasp
-per iteration. Its stochastic action selector is proportional (P = M / Σ M) unless
-``RPNConfig`` says otherwise. This stage runs its (η, β) sweep, evaluates the best cell
-on fresh runs beside a Boltzmann selector (Lin), Thompson sampling and a softmax policy
-gradient (and, beyond the paper, their ``grip_cost`` variants), its sensitivity to the
-epochs per iteration, and Figure 7's weights of class 3.
+per iteration. The seed names a stochastic action selector but not its rule; both
+readings are run, proportional (P = M / Σ M) and Boltzmann (Lin), each with its own
+(η, β) from the sweep over Figure 7's grid on tuning runs (stream 1, never measured),
+and ``tune_selector`` takes the one with the higher tuning score as the study's RPN.
+The score is the paper's own goal: P(the action r ranks best), ``expected_reward.py``.
+On fresh runs (streams 2, 3, ...) the stage measures both selectors, Thompson sampling
+and a softmax policy gradient, the epochs-per-iteration sensitivity, and Figure 7's
+weights of class 3.
 
-The reward r = −2 S(x) + 1 does not see grip force or crushing, so it cannot rank two
-actions that both hold; worse, a light grasp that holds often leaves a finger reading 0
-at two levels, which the slip network has seen with slip, so its mean r is below a
-firmer grasp's (``mean_reward_per_class_action``,
-``classes_where_reward_ranks_optimal_first``). What r can identify is the set of
-non-slipping actions: ``no_slip_grasp_rate_after_15``; ``success_grasp_rate_after_15``
-(no slip and no crush) and the strict ``optimal_grasp_rate_after_15`` are reported
-beside it.
+The goals counted (``Replay.goals``): "paper", the actions tied for the highest expected
+r (the paper's optimum: ``paper_optimum_rate_after_15``) and "paper_top" (only those at
+the highest estimate); "no_slip" (``non_slipping_rate_after_15``); "success" (no slip,
+no crush); and "optimal", the strict least-force holding grasp of ``ground_truth.py``
+(``strict_optimum_rate_after_15``), which r = −2 S(x) + 1 cannot single out: it does
+not see grip force, and the slip network reads light holding grasps as slipping. Beyond
+the paper, the study's RPN also learns from r − λ g (g the grip reading) and from the
+camera's slip label − λ g, with the λ of ``expected_reward.grip_scan``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ from neuromanip.nets.rpn import (
     ClassifiedRPN,
     GraspLearner,
     RPNConfig,
+    Selector,
     SoftmaxPolicyGradient,
     ThompsonSampling,
 )
@@ -44,14 +48,22 @@ FIG7_SETTINGS: tuple[tuple[float, float], ...] = ((0.1, 5.0), (5.0, 0.1), (5.0, 
 (the seed's caption is cut off after "right:"; "both β and η too large" is what its text
 describes for the third case)."""
 REWARD_IDENTIFIES = (
-    "r = -2 S(x) + 1 sees only slip: it can single out the set of non-slipping actions "
-    "(no_slip_grasp_rate_after_15), not the least-force one nor crushing "
-    "(success_grasp_rate_after_15 = holding and not crushing); where several actions hold "
-    "it cannot rank them, and S(x) is higher on light holding grasps, so r favours firmer ones"
+    "r = -2 S(x) + 1 sees only slip: the action it ranks best is the paper's optimum "
+    "(paper_optimum_rate_after_15, the actions tied for the highest expected r); it cannot "
+    "single out the least-force one nor see crushing (strict_optimum_rate_after_15), and "
+    "S(x) is higher on light holding grasps, so r favours firmer ones"
 )
-WHAT = ("optimal", "success", "no_slip")
+WHAT = ("optimal", "success", "no_slip", "paper", "paper_top")
+SELECTORS: tuple[Selector, ...] = ("proportional", "boltzmann")
+"""The two readings of the seed's stochastic action selector, both always measured."""
+SELECTOR_LEARNER = {"proportional": "rpn", "boltzmann": "rpn_boltzmann"}
+TUNING_GOAL = "paper"
+"""What the tuning runs score: P(an action tied for the highest expected r)."""
 
 Metric = Callable[[dict[str, Any]], None]
+LearnerSpec = tuple[Callable[[int], GraspLearner], float, bool]
+"""A learner's factory per run, the grip cost λ of its reward, and whether its slip term
+is the camera's label."""
 
 
 @dataclasses.dataclass
@@ -64,65 +76,107 @@ class GraspingStage:
     fig7: dict[tuple[float, float], np.ndarray]
 
 
-def rpn_sweep(
-    replay: Replay, config: GraspStudyConfig, rpn: RPNConfig, metric: Metric
-) -> tuple[dict[str, Any], RPNConfig]:
-    """The (η, β) sweep on tuning runs (stream 1), scored by what the paper's reward can
-    see (choosing a non-slipping action); returns the cells and the best cell's RPN."""
-    sweep = {}
-    best: tuple[float, float, float] | None = None
-    for eta in config.rpn_sweep_eta:
-        for beta in config.rpn_sweep_beta:
-            rpn_cfg = dataclasses.replace(rpn, learning_rate=eta, damping=beta)
-            res = replay.run_learner(
-                classified_maker(replay.n_classes, rpn_cfg),
-                iterations=config.rpn_iterations,
-                runs=config.rpn_runs,
-                stream=1,
-            )
-            cell = {name: float(res[name][..., -1].mean()) for name in WHAT}
-            sweep[f"eta{eta:g}_beta{beta:g}"] = cell
-            metric({"stage": "rpn_sweep", "eta": eta, "beta": beta, **cell})
-            if best is None or cell["no_slip"] > best[0]:
-                best = (cell["no_slip"], eta, beta)
-    assert best is not None
-    _, eta, beta = best
-    return sweep, dataclasses.replace(rpn, learning_rate=eta, damping=beta)
+@dataclasses.dataclass
+class Tuning:
+    """The sweep's outcome: each selector's best RPN and tuning score, the chosen one."""
+
+    sweeps: dict[str, dict[str, Any]]
+    tuned: dict[str, RPNConfig]
+    scores: dict[str, float]
+    selector: str
+
+    @property
+    def chosen(self) -> RPNConfig:
+        """The study's RPN: the chosen selector with its own (η, β)."""
+        return self.tuned[self.selector]
+
+
+def rpn_sweep(replay: Replay, config: GraspStudyConfig, rpn: RPNConfig, metric: Metric) -> Tuning:
+    """The (η, β) sweep of both selectors on tuning runs (stream 1), scored by the paper's
+    goal (``TUNING_GOAL``, ties broken by P(no slip)); the selector is the better one
+    when ``tune_selector``, else ``rpn.selector``."""
+    sweeps: dict[str, dict[str, Any]] = {}
+    tuned: dict[str, RPNConfig] = {}
+    scores: dict[str, float] = {}
+    for selector in SELECTORS:
+        sweep = {}
+        best: tuple[float, float, float, float] | None = None
+        for eta in config.rpn_sweep_eta:
+            for beta in config.rpn_sweep_beta:
+                rpn_cfg = dataclasses.replace(
+                    rpn, learning_rate=eta, damping=beta, selector=selector
+                )
+                res = replay.run_learner(
+                    classified_maker(replay.n_classes, rpn_cfg),
+                    iterations=config.rpn_iterations,
+                    runs=config.rpn_runs,
+                    stream=1,
+                )
+                cell = {name: float(res[name][..., -1].mean()) for name in WHAT}
+                sweep[f"eta{eta:g}_beta{beta:g}"] = cell
+                metric({"stage": "rpn_sweep", "selector": selector, "eta": eta, "beta": beta})
+                score = (cell[TUNING_GOAL], cell["no_slip"])
+                if best is None or score > best[:2]:
+                    best = (*score, eta, beta)
+        assert best is not None
+        sweeps[selector] = sweep
+        scores[selector] = best[0]
+        tuned[selector] = dataclasses.replace(
+            rpn, learning_rate=best[2], damping=best[3], selector=selector
+        )
+    if config.tune_selector:
+        selector = max(SELECTORS, key=lambda name: scores[name])  # a tie: proportional
+    else:
+        selector = rpn.selector
+    return Tuning(sweeps, tuned, scores, selector)
 
 
 def learners(
-    n_classes: int, chosen: RPNConfig, grip_cost: float
-) -> dict[str, tuple[Callable[[int], GraspLearner], float]]:
-    """The compared learners by name: (factory per run, grip cost of their reward)."""
-    boltzmann = dataclasses.replace(chosen, selector="boltzmann")
-    out: dict[str, tuple[Callable[[int], GraspLearner], float]] = {
-        "rpn": (lambda _r: ClassifiedRPN(n_classes, chosen), 0.0),
-        "rpn_boltzmann": (lambda _r: ClassifiedRPN(n_classes, boltzmann), 0.0),
-        "thompson": (lambda r: ThompsonSampling(n_classes), 0.0),
-        "softmax_pg": (lambda _r: SoftmaxPolicyGradient(n_classes, step=0.5), 0.0),
+    n_classes: int, tuning: Tuning, grip_cost: float, grip_costs: tuple[float, float]
+) -> dict[str, LearnerSpec]:
+    """The compared learners by name; ``grip_costs``: the λ of the study's RPN with the
+    grip-seeing reward, from S(x) and from the camera's slip label."""
+    proportional, boltzmann = tuning.tuned["proportional"], tuning.tuned["boltzmann"]
+    chosen = tuning.chosen
+    out: dict[str, LearnerSpec] = {
+        "rpn": (lambda _r: ClassifiedRPN(n_classes, proportional), 0.0, False),
+        "rpn_boltzmann": (lambda _r: ClassifiedRPN(n_classes, boltzmann), 0.0, False),
+        "thompson": (lambda r: ThompsonSampling(n_classes), 0.0, False),
+        "softmax_pg": (lambda _r: SoftmaxPolicyGradient(n_classes, step=0.5), 0.0, False),
     }
     if grip_cost > 0:
-        out["rpn_grip_cost"] = (lambda _r: ClassifiedRPN(n_classes, chosen), grip_cost)
-        out["thompson_grip_cost"] = (lambda r: ThompsonSampling(n_classes), grip_cost)
+        out["rpn_grip_cost"] = (lambda _r: ClassifiedRPN(n_classes, proportional), grip_cost, False)
+        out["thompson_grip_cost"] = (lambda r: ThompsonSampling(n_classes), grip_cost, False)
+    out["rpn_grip_reward"] = (lambda _r: ClassifiedRPN(n_classes, chosen), grip_costs[0], False)
+    out["rpn_vision_grip_reward"] = (
+        lambda _r: ClassifiedRPN(n_classes, chosen),
+        grip_costs[1],
+        True,
+    )
     return out
 
 
 def compare_learners(
-    replay: Replay, config: GraspStudyConfig, chosen: RPNConfig, metric: Metric
+    replay: Replay,
+    config: GraspStudyConfig,
+    tuning: Tuning,
+    grip_costs: tuple[float, float],
+    metric: Metric,
 ) -> tuple[dict[str, Any], dict[str, Curves]]:
     """Each learner on fresh runs (streams 2, 3, ...): its rates after 15 iterations and
     the iterations it takes to reach 97.5 %."""
     k = config.rpn_iterations
     out: dict[str, Any] = {}
     curves: dict[str, Curves] = {}
-    made = learners(replay.n_classes, chosen, config.grip_cost)
-    for stream, (name, (make, cost)) in enumerate(made.items()):
+    made = learners(replay.n_classes, tuning, config.grip_cost, grip_costs)
+    for stream, (name, (make, cost, vision)) in enumerate(made.items()):
         res = replay.run_learner(
             make,
             iterations=config.learner_iterations,
             runs=config.rpn_runs,
             stream=2 + stream,
             grip_cost=cost,
+            vision=vision,
         )
         curves[name] = res
         for what in WHAT:
@@ -130,9 +184,7 @@ def compare_learners(
             out[f"{name}_{what}_rate_after_15"] = float(res[what][..., k].mean())
             out[f"{name}_iterations_to_975_{what}"] = med
             out[f"{name}_reached_975_{what}_fraction"] = frac
-        metric(
-            {"stage": "learner", "learner": name, "optimal": out[f"{name}_optimal_rate_after_15"]}
-        )
+        metric({"stage": "learner", "learner": name, "paper": out[f"{name}_paper_rate_after_15"]})
     return out, curves
 
 
@@ -175,25 +227,56 @@ def fig7_weights(
     return out
 
 
+def _per_class(curve: np.ndarray, k: int) -> list[float]:
+    """A goal's rate after ``k`` iterations per class (mean over runs)."""
+    return [round(float(v), 4) for v in curve[..., k].mean(axis=0)]
+
+
 def _summary(
-    config: GraspStudyConfig, chosen: RPNConfig, out: dict[str, Any], main: Curves
+    config: GraspStudyConfig, tuning: Tuning, out: dict[str, Any], curves: dict[str, Curves]
 ) -> dict[str, Any]:
-    """The headline entries: the chosen RPN and its rates after 15 iterations."""
+    """The headline entries: the study's RPN (the chosen selector) and its rates after 15
+    iterations, both selectors' beside them, and the grip-seeing rewards' strict rates."""
     k = config.rpn_iterations
+    chosen = tuning.chosen
+    name = SELECTOR_LEARNER[tuning.selector]
+    main = curves[name]
     classes = list(main["classes"])
+    both = {
+        f"{key}_{selector}": out[f"{learner}_{what}_rate_after_15"]
+        for selector, learner in SELECTOR_LEARNER.items()
+        for key, what in (
+            ("paper_optimum_rate_after_15", "paper"),
+            ("non_slipping_rate_after_15", "no_slip"),
+        )
+    }
     return {
         "rpn_learning_rate": chosen.learning_rate,
         "rpn_damping": chosen.damping,
         "rpn_epochs_per_iteration": chosen.epochs_per_iteration,
-        "rpn_selector": chosen.selector,
+        "rpn_selector": tuning.selector,
+        "rpn_selector_tuned": config.tune_selector,
+        "rpn_selector_tuning_score": dict(tuning.scores),
+        "rpn_tuned": {
+            s: {"learning_rate": c.learning_rate, "damping": c.damping}
+            for s, c in tuning.tuned.items()
+        },
         "rpn_runs": config.rpn_runs,
-        "optimal_grasp_rate_after_15": out["rpn_optimal_rate_after_15"],
-        "success_grasp_rate_after_15": out["rpn_success_rate_after_15"],
-        "no_slip_grasp_rate_after_15": out["rpn_no_slip_rate_after_15"],
-        "optimal_grasp_rate_after_15_per_class": main["optimal"][..., k]
-        .mean(axis=0)
-        .round(4)
-        .tolist(),
+        # The paper's goal (section 2.3.1), its neighbours, and our stricter one.
+        "paper_optimum_rate_after_15": out[f"{name}_paper_rate_after_15"],
+        "paper_optimum_top_rate_after_15": out[f"{name}_paper_top_rate_after_15"],
+        "non_slipping_rate_after_15": out[f"{name}_no_slip_rate_after_15"],
+        **both,
+        "paper_optimum_rate_after_15_per_class": _per_class(main["paper"], k),
+        "strict_optimum_rate_after_15": out[f"{name}_optimal_rate_after_15"],
+        "strict_optimum_rate_after_15_grip_reward": out["rpn_grip_reward_optimal_rate_after_15"],
+        "strict_optimum_rate_after_15_vision_grip_reward": out[
+            "rpn_vision_grip_reward_optimal_rate_after_15"
+        ],
+        "optimal_grasp_rate_after_15": out[f"{name}_optimal_rate_after_15"],
+        "success_grasp_rate_after_15": out[f"{name}_success_rate_after_15"],
+        "no_slip_grasp_rate_after_15": out[f"{name}_no_slip_rate_after_15"],
+        "optimal_grasp_rate_after_15_per_class": _per_class(main["optimal"], k),
         "optimal_grasp_rate_after_15_fig7_class": float(
             main["optimal"][:, classes.index(FIG7_CLASS), k].mean()
         )
@@ -208,18 +291,21 @@ def grasping(
     rpn: RPNConfig,
     prototypes: np.ndarray,
     metric: Metric,
+    grip_costs: tuple[float, float],
 ) -> GraspingStage:
-    """The integrated loop: the classified RPN's sweep, the learners, the epochs sweep,
-    Figure 7's weights, and the classified against the multiple-hidden-layer RPN on a
-    class met late (``prototypes``: the hardness neurons' weights)."""
+    """The integrated loop: both selectors' sweeps and the chosen RPN, the learners, the
+    epochs sweep, Figure 7's weights, and the classified against the multiple-hidden-layer
+    RPN on a class met late (``prototypes``: the hardness neurons' weights;
+    ``grip_costs``: the λ of the grip-seeing rewards, from S(x) and from the camera)."""
     out: dict[str, Any] = {"paper_reward_identifies": REWARD_IDENTIFIES}
     out.update(replay.reward_table())
-    sweep, chosen = rpn_sweep(replay, config, rpn, metric)
-    rates, curves = compare_learners(replay, config, chosen, metric)
+    tuning = rpn_sweep(replay, config, rpn, metric)
+    rates, curves = compare_learners(replay, config, tuning, grip_costs, metric)
     out.update(rates)
-    out["rpn_epochs_sweep"] = epochs_sweep(replay, config, chosen)
-    out["rpn_sweep"] = sweep
-    out.update(_summary(config, chosen, out, curves["rpn"]))
+    out["rpn_epochs_sweep"] = epochs_sweep(replay, config, tuning.chosen)
+    out["rpn_sweep"] = tuning.sweeps["proportional"]
+    out["rpn_sweep_boltzmann"] = tuning.sweeps["boltzmann"]
+    out.update(_summary(config, tuning, out, curves))
     fig7 = fig7_weights(replay, rpn, config.rpn_iterations)
-    out.update(new_class_comparison(replay, config, chosen, prototypes))
-    return GraspingStage(out, chosen, curves, fig7)
+    out.update(new_class_comparison(replay, config, tuning.chosen, prototypes))
+    return GraspingStage(out, tuning.chosen, curves, fig7)

@@ -38,9 +38,11 @@ class GroundTruth:
     success_ok: np.ndarray
     no_slip_ok: np.ndarray
     results: dict[str, Any]
+    trial_slipped: np.ndarray
+    """Per recorded trial: the object slipped (the "visual feedback" label)."""
 
 
-def _trial_outcomes(
+def trial_outcomes(
     trials: TraceBank, hand: GraspHandConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per trial: slipped, crushed, and the grip force (N) just before release."""
@@ -76,7 +78,7 @@ def ground_truth(
     success_rate_required: float,
 ) -> GroundTruth:
     """Success rates per class and action, mean grip forces, and the optimal actions."""
-    slipped, crushed, grip = _trial_outcomes(trials, hand)
+    slipped, crushed, grip = trial_outcomes(trials, hand)
     success = ~slipped & ~crushed
     rate = np.full((n_classes, N_GRASP_ACTIONS), np.nan)
     hold = np.full((n_classes, N_GRASP_ACTIONS), np.nan)
@@ -112,4 +114,4 @@ def ground_truth(
         "successful_actions_per_class": [int(h.sum()) for h in success_ok],
         "no_slip_actions_per_class": [int(h.sum()) for h in no_slip_ok],
     }
-    return GroundTruth(rate, hold, force, optimal, success_ok, no_slip_ok, results)
+    return GroundTruth(rate, hold, force, optimal, success_ok, no_slip_ok, results, slipped)

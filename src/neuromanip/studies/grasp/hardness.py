@@ -3,8 +3,9 @@
 A competitive layer of 6 neurons learns the training objects' curl features (Δt, F_max);
 its classes are ordered soft to hard (by the force feature) so their indices are stable.
 The test objects' distance to their winners says how well it generalises (Figure 3).
-The new object: ``new_object_experiments`` curls, one neuron added at the first of
-them, and the layer's epochs (500) over the old and new inputs, timed (section 2.1.1).
+The new object: ``new_object_experiments`` recorded curls (Figure 3), one neuron added
+at the first of them, and the layer's epochs (500) over the old and new inputs, timed
+(section 2.1.1); ``new_object.py`` counts the curls until that neuron settles.
 """
 
 from __future__ import annotations
@@ -111,14 +112,15 @@ def _object_classes(
     )
 
 
-def _new_object(
+def retrain_with_new_object(
     layer: CompetitiveLayer,
     x_train: np.ndarray,
     x_new: np.ndarray,
     cfg: CompetitiveConfig,
     gen: torch.Generator,
 ) -> tuple[CompetitiveLayer, dict[str, float]]:
-    """One new neuron at the new object's first curl, retrained on old and new inputs."""
+    """Section 2.1.1's retraining: one new neuron at the new object's first curl, then the
+    layer's epochs over old and new inputs (``retrain_s``: the epochs alone, timed)."""
     retrained = CompetitiveLayer.from_weight(layer.weight.clone())
     before = retrained(torch.as_tensor(x_train)).numpy()
     new_class = retrained.add_neuron(torch.as_tensor(x_new[0]))
@@ -137,11 +139,22 @@ def _new_object(
     }
 
 
+def all_curl_features(data: GraspData, tactile: TactileConfig, seed: int) -> np.ndarray:
+    """The scaled (Δt, F_max) of every recorded curl, training and test objects (seeded)."""
+    return curl_feature_table(data.curls, tactile, seed, 0)
+
+
+def neuron_spacing(weight: np.ndarray) -> float:
+    """The mean distance from each neuron (rows of ``weight``) to its nearest neighbour."""
+    gaps = np.linalg.norm(weight[:, None] - weight[None], axis=2)
+    return float(np.min(gaps + np.eye(len(weight)) * 1e9, axis=1).mean())
+
+
 def train_hardness(
     data: GraspData, config: GraspStudyConfig, tactile: TactileConfig, cfg: CompetitiveConfig
 ) -> HardnessStage:
     """Train the competitive layer, test it, and retrain it for the new object."""
-    x_all = curl_feature_table(data.curls, tactile, config.seed, 0)
+    x_all = all_curl_features(data, tactile, config.seed)
     train = data.curls.object_index < N_TRAIN
     x_train, x_test = x_all[train], x_all[~train]
     x_new = curl_feature_table(data.new_curls, tactile, config.seed, 1)
@@ -150,10 +163,9 @@ def train_hardness(
     d_train = layer.distances(torch.as_tensor(x_train)).min(dim=1).values.numpy()
     d_test = layer.distances(torch.as_tensor(x_test)).min(dim=1).values.numpy()
     w = layer.weight.numpy()
-    gaps = np.linalg.norm(w[:, None] - w[None], axis=2)
-    spacing = float(np.min(gaps + np.eye(len(w)) * 1e9, axis=1).mean())
+    spacing = neuron_spacing(w)
     object_class = _object_classes(layer, x_all, data.curls.object_index)
-    retrained, new = _new_object(layer, x_train, x_new, cfg, gen)
+    retrained, new = retrain_with_new_object(layer, x_train, x_new, cfg, gen)
     sim_new_s = data.new_curls.touch_n.shape[1] * SAMPLE_PERIOD_S * len(data.new_curls)
     per_sim_s = data.wall_s / max(data.sim_s, 1e-9)
     results = {
@@ -168,7 +180,7 @@ def train_hardness(
         "hardness_object_class": {
             s.name: int(c) for s, c in zip(OBJECTS, object_class, strict=True)
         },
-        "new_object_experiments": len(x_new),
+        "new_object_curls_recorded": len(x_new),
         "new_object_epochs": cfg.epochs,
         "new_object_retrain_s": new["retrain_s"],
         "new_object_sim_s": sim_new_s,

@@ -11,7 +11,7 @@ from neuromanip.claims import PartReport, StudyPart
 from neuromanip.studies.grasp.claims import CAPTIONS, CLAIMS, SEED_FILE, TITLE
 
 # Single-core seconds on this project's 2-core reference machine.
-ESTIMATES_S = {"quick": 60.0, "paper": 1200.0, "smoke": 15.0}
+ESTIMATES_S = {"quick": 70.0, "paper": 1450.0, "smoke": 22.0}
 NEEDS: tuple[str, ...] = ()
 
 

@@ -34,7 +34,14 @@ from neuromanip.sim.grasp.tactile import (
     force_counts,
 )
 from neuromanip.studies.grasp.claims import OPTIMAL_RATE
-from neuromanip.studies.grasp.data import N_TRAIN, OBJECTS, GraspData, stream_rng, trial_inputs
+from neuromanip.studies.grasp.data import (
+    N_TRAIN,
+    OBJECTS,
+    GraspData,
+    TraceBank,
+    stream_rng,
+    trial_inputs,
+)
 from neuromanip.studies.grasp.ground_truth import GroundTruth
 from neuromanip.studies.grasp.hardness import HardnessNetwork
 
@@ -64,6 +71,33 @@ def iterations_to(curve: np.ndarray, level: float = OPTIMAL_RATE) -> tuple[float
     return (median if math.isfinite(median) else None), float(hit.mean())
 
 
+def sense_trials(
+    bank: TraceBank, sdn: SlipMLP, tactile: TactileConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """Steps 4–5's inputs of every trial of ``bank``, sensed ``REPLAY_DRAWS`` times: S(x)
+    on the first post-release window and the mean finger reading at release / 127, each
+    of shape (trials, REPLAY_DRAWS)."""
+    rows = bank.touch_n[:, [bank.release, bank.release + SLIP_LAG_SAMPLES]]
+    slip = np.zeros((len(bank), REPLAY_DRAWS))
+    grip = np.zeros((len(bank), REPLAY_DRAWS))
+    for d in range(REPLAY_DRAWS):
+        counts = force_counts(rows, tactile, rng)
+        with torch.no_grad():
+            slip[:, d] = sdn(torch.as_tensor(trial_inputs(counts))).numpy()
+        grip[:, d] = finger_readings(counts[:, 0]).mean(axis=1) / COUNTS_MAX
+    return slip, grip
+
+
+def truth_goals(truth: GroundTruth) -> dict[str, np.ndarray]:
+    """The simulator's goals as (classes, 8) masks: the strict optimum ("optimal", none in
+    a class without one), a successful action, a non-slipping action."""
+    optimal = np.zeros(truth.success_ok.shape, dtype=bool)
+    for c, a in enumerate(truth.optimal):
+        if a >= 0:
+            optimal[c, a] = True
+    return {"optimal": optimal, "success": truth.success_ok, "no_slip": truth.no_slip_ok}
+
+
 @dataclasses.dataclass
 class Replay:
     """The recorded trials and curls as the learners meet them, sensed ``REPLAY_DRAWS``
@@ -79,6 +113,11 @@ class Replay:
     truth: GroundTruth
     pool: dict[int, np.ndarray]
     """Training objects per class (classes without objects or optimum are absent)."""
+    goals: dict[str, np.ndarray]
+    """Per goal, a (classes, 8) mask of the actions that reach it: "optimal" (the strict
+    optimum), "success", "no_slip", and the paper's optimum from ``expected_reward.py``:
+    "paper" (tied for the highest expected r within noise) and "paper_top" (only the
+    actions whose estimate equals the highest)."""
 
     @classmethod
     def record(
@@ -89,18 +128,13 @@ class Replay:
         truth: GroundTruth,
         tactile: TactileConfig,
         seed: int,
+        paper_goals: dict[str, np.ndarray],
     ) -> Replay:
-        """Sense every recorded trial and curl ``REPLAY_DRAWS`` times with fresh noise."""
+        """Sense every recorded trial and curl ``REPLAY_DRAWS`` times with fresh noise;
+        ``paper_goals`` holds the "paper" and "paper_top" masks of ``goals``."""
         rng = stream_rng(seed, 45)
         bank = data.trials
-        rows = bank.touch_n[:, [bank.release, bank.release + SLIP_LAG_SAMPLES]]
-        slip = np.zeros((len(bank), REPLAY_DRAWS))
-        grip = np.zeros((len(bank), REPLAY_DRAWS))
-        for d in range(REPLAY_DRAWS):
-            counts = force_counts(rows, tactile, rng)
-            with torch.no_grad():
-                slip[:, d] = sdn(torch.as_tensor(trial_inputs(counts))).numpy()
-            grip[:, d] = finger_readings(counts[:, 0]).mean(axis=1) / COUNTS_MAX
+        slip, grip = sense_trials(bank, sdn, tactile, rng)
         curls = data.curls
         seen = np.zeros((len(curls), REPLAY_DRAWS), dtype=np.int64)
         for i in range(len(curls)):
@@ -126,6 +160,7 @@ class Replay:
             curl_index={o: np.flatnonzero(curls.object_index == o) for o in range(len(OBJECTS))},
             truth=truth,
             pool=pool,
+            goals={**truth_goals(truth), **paper_goals},
         )
 
     def rng(self, *stream: int) -> np.random.Generator:
@@ -133,14 +168,23 @@ class Replay:
         return stream_rng(self.seed, *stream)
 
     def grasp_once(
-        self, obj: int, action: int, rng: np.random.Generator, grip_cost: float
+        self,
+        obj: int,
+        action: int,
+        rng: np.random.Generator,
+        grip_cost: float,
+        *,
+        vision: bool = False,
     ) -> float:
-        """Steps 3–5: replay a recorded trial of (object, action); r = −2 S(x) + 1
-        (minus ``grip_cost`` × the mean finger reading / 127 in the beyond-paper variant)."""
+        """Steps 3–5: replay a recorded trial of (object, action); r = −2 S(x) + 1.
+        Beyond the paper: minus ``grip_cost`` × the mean finger reading / 127, and with
+        ``vision`` the trial's slip label (the camera's "visual feedback") in place of the
+        slip network's S(x)."""
         trials = self.trial_index[(obj, action)]
         i = int(trials[rng.integers(len(trials))])
         d = int(rng.integers(REPLAY_DRAWS))
-        return reward_from_slip(self.slip[i, d]) - grip_cost * self.grip[i, d]
+        slip = float(self.truth.trial_slipped[i]) if vision else self.slip[i, d]
+        return reward_from_slip(slip) - grip_cost * self.grip[i, d]
 
     def observe_class(self, obj: int, rng: np.random.Generator) -> int:
         """Step 1's H(x): a recorded curl of the object, sensed afresh, classified."""
@@ -148,14 +192,11 @@ class Replay:
         i = int(curls[rng.integers(len(curls))])
         return int(self.seen_class[i, int(rng.integers(REPLAY_DRAWS))])
 
-    def rates(self, learner: GraspLearner, c: int) -> tuple[float, float, float]:
-        """P(optimal), P(a successful action), P(a non-slipping action) in class ``c``."""
+    def rates(self, learner: GraspLearner, c: int) -> np.ndarray:
+        """P(the learner chooses an action reaching each goal) in class ``c``, in the
+        order of ``goals``."""
         p = learner.probabilities(c)
-        return (
-            float(p[self.truth.optimal[c]]),
-            float(p[self.truth.success_ok[c]].sum()),
-            float(p[self.truth.no_slip_ok[c]].sum()),
-        )
+        return np.array([p[mask[c]].sum() for mask in self.goals.values()])
 
     def run_learner(
         self,
@@ -165,12 +206,13 @@ class Replay:
         runs: int,
         stream: int,
         grip_cost: float = 0.0,
+        vision: bool = False,
     ) -> Curves:
         """Present each class's objects ``iterations`` times per run (steps 1–8); returns
-        P(optimal), P(a successful action), P(a non-slipping action) after every
-        iteration, each of shape (runs, classes, iterations + 1)."""
+        the ``rates`` of every goal after every iteration, each of shape (runs, classes,
+        iterations + 1), and "classes"."""
         classes = sorted(self.pool)
-        curves = np.zeros((3, runs, len(classes), iterations + 1))
+        curves = np.zeros((len(self.goals), runs, len(classes), iterations + 1))
         for run in range(runs):
             learner = make(run)
             rng = self.rng(40, stream, run)
@@ -180,14 +222,11 @@ class Replay:
                     obj = int(self.pool[c][rng.integers(len(self.pool[c]))])
                     seen = self.observe_class(obj, rng)
                     action = learner.select(seen, rng)
-                    learner.update(seen, action, self.grasp_once(obj, action, rng, grip_cost))
+                    r = self.grasp_once(obj, action, rng, grip_cost, vision=vision)
+                    learner.update(seen, action, r)
                     curves[:, run, ci, it + 1] = self.rates(learner, c)
-        return {
-            "optimal": curves[0],
-            "success": curves[1],
-            "no_slip": curves[2],
-            "classes": np.array(classes),
-        }
+        out = {name: curves[i] for i, name in enumerate(self.goals)}
+        return {**out, "classes": np.array(classes)}
 
     def reward_table(self) -> dict[str, Any]:
         """The paper's reward as the learners see it: the mean r = −2 S(x) + 1 of each class

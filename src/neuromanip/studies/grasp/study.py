@@ -7,14 +7,17 @@ networks, the integrated grasping loop, and the comparisons beyond the paper.
                  test objects, the new object's curls, and grasp trials of every object
                  with each of the 8 actions; kept in ``checkpoints/data.safetensors``.
     2. hardness  (``hardness.py``) the competitive layer (6 neurons), Figure 3, and the
-                 new object's neuron retrained for 500 epochs, timed.
+                 new object's neuron retrained for 500 epochs, timed; (``new_object.py``)
+                 the new object curled one experiment at a time until its neuron settles.
     3. slip      (``slip.py``, ``slip_windows.py``) the 6–6–6–1 back-propagation network
                  and Figure 4's sweep of learning rates and hidden widths; beyond the
                  paper, window detectors on the 2-level and the raw readings.
-    4. grasping  (``ground_truth.py``, ``replay.py``, ``grasping.py``, ``new_class.py``)
-                 the optimal action per class from the simulator, the classified RPN loop
-                 (steps 1–8), its η/β sweep and Figure 7, the multiple-hidden-layer RPN
-                 on a class met late, and two contextual bandits.
+    4. grasping  (``ground_truth.py``, ``expected_reward.py``, ``replay.py``,
+                 ``grasping.py``, ``new_class.py``) the strict optimum per class from the
+                 simulator, the paper's optimum (the highest expected r) from fresh trials,
+                 the classified RPN loop (steps 1–8) with both selectors' η/β sweeps on
+                 tuning runs and Figure 7, the multiple-hidden-layer RPN on a class met
+                 late, and two contextual bandits.
 
 A resumed run loads each finished stage (its ``phases/<name>.json`` and checkpoint)
 instead of running it; every stage draws from its own seeded streams, so the numbers
@@ -23,7 +26,7 @@ are those of an uninterrupted run.
 Run folder::
 
     config.json  metrics.jsonl  results.json  ours_vs_paper.md  phases/*.json
-    checkpoints/{data,hardness,slip}.safetensors
+    checkpoints/{data,hardness,slip,reward_trials}.safetensors
     figures/{fig3_hardness,fig4_slip_training,fig7_rpn_weights,curls,learners}.{png,svg}
 """
 
@@ -48,10 +51,22 @@ from neuromanip.sim.grasp.tactile import TactileConfig
 from neuromanip.studies.grasp import figures
 from neuromanip.studies.grasp.claims import ours_vs_paper_markdown, paper_results
 from neuromanip.studies.grasp.config import GraspStudyConfig
-from neuromanip.studies.grasp.data import GraspData, simulate
+from neuromanip.studies.grasp.data import N_TRAIN, GraspData, simulate
+from neuromanip.studies.grasp.expected_reward import (
+    expected_reward,
+    load_reward_trials,
+    paper_goals,
+    save_reward_trials,
+    simulate_reward_trials,
+)
 from neuromanip.studies.grasp.grasping import grasping
 from neuromanip.studies.grasp.ground_truth import GroundTruth, ground_truth
-from neuromanip.studies.grasp.hardness import HardnessNetwork, train_hardness
+from neuromanip.studies.grasp.hardness import (
+    HardnessNetwork,
+    all_curl_features,
+    train_hardness,
+)
+from neuromanip.studies.grasp.new_object import settle_new_object
 from neuromanip.studies.grasp.replay import Replay
 from neuromanip.studies.grasp.slip import (
     load_slip_network,
@@ -154,19 +169,76 @@ def _slip_phase(
     return paper.network, folder.save_phase("slip", results)
 
 
+def _new_object_phase(
+    folder: RunFolder,
+    config: GraspStudyConfig,
+    data: GraspData,
+    network: HardnessNetwork,
+    hand: GraspHand,
+    parts: Components,
+) -> dict[str, Any]:
+    """Stage 2b: the new object's curls, one at a time, until its neuron settles."""
+
+    def compute() -> dict[str, Any]:
+        x_all = all_curl_features(data, parts.tactile, config.seed)
+        x_train = x_all[data.curls.object_index < N_TRAIN]
+        found = settle_new_object(
+            network.layer, x_train, hand, parts.tactile, config, parts.hardness
+        )
+        folder.metric({"stage": "new_object", **_scalars(found)})
+        return found
+
+    return folder.phase("new_object", compute)
+
+
+def _expected_reward_phase(
+    folder: RunFolder,
+    config: GraspStudyConfig,
+    hand: GraspHand,
+    parts: Components,
+    nets: tuple[HardnessNetwork, SlipMLP, GroundTruth],
+    progress: Progress,
+) -> dict[str, Any]:
+    """Stage 4a: the expected r of every (class, action) from fresh trials (kept in
+    ``checkpoints/reward_trials.safetensors``), the paper's optimum and the grip scans."""
+    network, sdn, truth = nets
+
+    def compute() -> dict[str, Any]:
+        path = _checkpoint(folder, "reward_trials")
+        if path.exists():
+            bank = load_reward_trials(path)
+        else:
+            bank = simulate_reward_trials(config, hand, progress)
+            save_reward_trials(path, bank)
+        found = expected_reward(
+            bank, sdn, parts.hand, parts.tactile, network.object_class, truth.optimal, config
+        )
+        folder.metric({"stage": "expected_reward", **_scalars(found)})
+        return found
+
+    return folder.phase("expected_reward", compute)
+
+
 def _grasping_phase(
     folder: RunFolder,
     config: GraspStudyConfig,
     parts: Components,
     replay_inputs: tuple[GraspData, HardnessNetwork, SlipMLP, GroundTruth],
+    paper: dict[str, Any],
 ) -> dict[str, Any]:
-    """Stage 4: the learning loops on the replayed trials; Figure 7 and the learners."""
+    """Stage 4b: the learning loops on the replayed trials; Figure 7 and the learners
+    (``paper``: the expected-reward stage's results)."""
     data, hardness, sdn, truth = replay_inputs
 
     def compute() -> dict[str, Any]:
-        replay = Replay.record(data, hardness, sdn, truth, parts.tactile, config.seed)
+        goals = paper_goals(paper, hardness.n_classes)
+        replay = Replay.record(data, hardness, sdn, truth, parts.tactile, config.seed, goals)
         prototypes = hardness.layer.weight.numpy()
-        stage = grasping(replay, config, parts.rpn, prototypes, folder.metric)
+        costs = (
+            paper["grip_cost_for_strict_optimum"],
+            paper["vision_grip_cost_for_strict_optimum"],
+        )
+        stage = grasping(replay, config, parts.rpn, prototypes, folder.metric, costs)
         figures.fig7_rpn_weights(folder.figures, stage.fig7, truth.optimal)
         figures.learners(folder.figures, stage.curves, config.rpn_iterations)
         return stage.results
@@ -220,6 +292,8 @@ def run(
     say("hardness network")
     network, found = _hardness_phase(folder, config, data, parts)
     results.update(found)
+    say("new object: curls until its neuron settles")
+    results.update(_new_object_phase(folder, config, data, network, grasp_hand, parts))
     say("slip network")
     sdn, found = _slip_phase(folder, config, data, parts)
     results.update(found)
@@ -232,8 +306,11 @@ def run(
         config.success_rate_required,
     )
     results.update(folder.phase("ground_truth", lambda: truth.results))
+    say("expected reward of every action (the paper's optimum)")
+    paper = _expected_reward_phase(folder, config, grasp_hand, parts, (network, sdn, truth), say)
+    results.update(paper)
     say("grasping action network")
-    results.update(_grasping_phase(folder, config, parts, (data, network, sdn, truth)))
+    results.update(_grasping_phase(folder, config, parts, (data, network, sdn, truth), paper))
     results.update(paper_results())
     results["paper_slip_target_sse"] = TARGET_SSE
     results["wall_s"] = time.perf_counter() - start
