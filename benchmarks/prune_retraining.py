@@ -4,12 +4,16 @@ designs, each to a confirmed pass (the rule of ``studies.reach.training``) withi
 10,000-episode budget.
 
 The networks are trained once (3-joint arm, six layers of 48, ``--networks`` of them,
-seed 0, to a confirmed pass) in ``OUT/base/train``; every other design prunes the same
-networks (``trained=``), so the reduction is identical and only the retraining differs.
+seed 0, to a confirmed pass) in ``WORK/base/train`` (or taken from ``--trained``); every
+design prunes the same networks (``trained=``), so the clustering is identical and only
+what follows it differs.
 Designs (``PruneConfig`` retraining knobs):
 
-* ``as_before``: Adam 1e-3 with fresh moments, one round (32 episodes) in the replay
-  before the first update, exploring at the end temperature 0.02 (the defaults);
+* ``as_before``: Eq. 4 weights alone, then Adam 1e-3 with fresh moments, one round (32
+  episodes) in the replay before the first update, exploring at the end temperature
+  0.02 (the retraining defaults);
+* ``refit``: the same retraining after the least-squares refit of the reduced network
+  (``analysis.refit``, the default now);
 * ``small_step``: Adam 1e-4;
 * ``warm_replay``: ten rounds (320 episodes of the reduced policy) in the replay first;
 * ``small_step_warm_replay``: both;
@@ -42,11 +46,16 @@ from neuromanip.studies.prune.config import PruneConfig
 from neuromanip.studies.prune.study import run
 
 DESIGNS: dict[str, dict[str, Any]] = {
-    "as_before": {},
-    "small_step": {"retrain_learning_rate": 1e-4},
-    "warm_replay": {"retrain_warmup_rounds": 10},
-    "small_step_warm_replay": {"retrain_learning_rate": 1e-4, "retrain_warmup_rounds": 10},
-    "explore": {"retrain_temperature": 0.1},
+    "as_before": {"refit": False},
+    "refit": {"refit": True},
+    "small_step": {"refit": False, "retrain_learning_rate": 1e-4},
+    "warm_replay": {"refit": False, "retrain_warmup_rounds": 10},
+    "small_step_warm_replay": {
+        "refit": False,
+        "retrain_learning_rate": 1e-4,
+        "retrain_warmup_rounds": 10,
+    },
+    "explore": {"refit": False, "retrain_temperature": 0.1},
 }
 
 
@@ -88,6 +97,7 @@ def main() -> None:
     parser.add_argument("--tau", type=float, default=0.2)
     parser.add_argument("--designs", nargs="+", default=list(DESIGNS), choices=list(DESIGNS))
     parser.add_argument("--work", type=Path, default=Path("/tmp/neuromanip-prune-retraining"))
+    parser.add_argument("--trained", type=Path, default=None, help="a finished training")
     parser.add_argument(
         "--out", type=Path, default=Path("benchmarks/results/prune_retraining.json")
     )
@@ -100,10 +110,11 @@ def main() -> None:
     if os.nice(0):
         command = f"nice -n {os.nice(0)} {command}"
     rows: dict[str, Any] = {}
-    trained = args.work / "base" / "train"
+    given = args.trained is not None
+    trained = args.trained if given else args.work / "base" / "train"
     for name in args.designs:
         prune = dataclasses.replace(base, **DESIGNS[name])
-        out = args.work / ("base" if name == "as_before" else name)
+        out = args.work / ("base" if name == "as_before" and not given else name)
         start = time.perf_counter()
         results = run(
             prune,
@@ -111,7 +122,7 @@ def main() -> None:
             resume=out.exists(),
             arm=arm,
             dqn=dqn,
-            trained=None if name == "as_before" else trained,
+            trained=None if name == "as_before" and not given else trained,
             figures=False,
         )
         rows[name] = {"knobs": DESIGNS[name], **design_row(results, time.perf_counter() - start)}

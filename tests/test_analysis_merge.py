@@ -179,3 +179,42 @@ def test_fold_layers_greedy_removes_linear_layers_only() -> None:
         rtol=1e-5,
         atol=1e-5,
     )
+
+
+def test_refit_of_an_exact_merge_keeps_the_function() -> None:
+    """Where Eq. 4 is exact (neuron 2 = 3 × neuron 0), the least-squares refit finds the
+    same function again on the samples and off them."""
+    from neuromanip.analysis.refit import refit_member
+
+    net = MLPEnsemble(3, [4, 3], 2, seeds=[7])
+    with torch.no_grad():
+        w0, b0 = net.weight(0)[0], net.bias(0)[0]
+        b0[0] = torch.tensor([0.1, -0.2, 0.0, 0.3])
+        w0[:, 2] = 3.0 * w0[:, 0]
+        b0[0, 2] = 3.0 * b0[0, 0]
+    segmentation = [[[0, 2], [1], [3]], [[0], [1], [2]]]
+    maxima = [[1, 1, 3, 1], [1] * 3]
+    merged = merge_member(net, 0, segmentation, maxima)
+    x = np.random.default_rng(4).normal(size=(400, 3))
+    refit = refit_member(net, 0, merged, segmentation, maxima, x)
+    assert refit.widths == merged.widths == (3, 3)
+    np.testing.assert_array_equal(params(refit, 0)[0], params(merged, 0)[0])  # layer 0 kept
+    probe = np.random.default_rng(5).normal(size=(100, 3)) * 3
+    np.testing.assert_allclose(outputs(refit, 0, probe), outputs(net, 0, probe), atol=1e-4)
+
+
+def test_refit_recovers_most_of_what_a_coarse_merge_loses() -> None:
+    """A τ = 0.5 cut of a random 3-layer network: on its sample inputs the refit's output
+    error is a small fraction of Eq. 4's (each later layer re-solved by least squares)."""
+    from neuromanip.analysis.refit import refit_member
+
+    net = MLPEnsemble(4, [24, 24, 24], 3, seeds=[11])
+    obs = np.random.default_rng(6).normal(size=(40, 30, 4))
+    result = prune_member(net, 0, obs, 0.5, criterion="eq3")
+    assert sum(result.widths_after) < sum(result.widths_before)
+    refit = refit_member(net, 0, result.net, result.segmentation, result.maxima, obs)
+    x = obs.reshape(-1, 4)
+    target = outputs(net, 0, x)
+    eq4_mse = float(np.mean((outputs(result.net, 0, x) - target) ** 2))
+    refit_mse = float(np.mean((outputs(refit, 0, x) - target) ** 2))
+    assert refit_mse < 0.25 * eq4_mse, (refit_mse, eq4_mse)

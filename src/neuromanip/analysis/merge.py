@@ -69,6 +69,15 @@ def member_network(net: MLPEnsemble, m: int) -> MLPEnsemble:
     return MLPEnsemble.from_state(net.member_state(m), in_dim=net.in_dim, out_dim=net.out_dim)
 
 
+def active_clusters(
+    groups: Sequence[NDArray[np.int64]], maxima: NDArray[np.float64]
+) -> list[NDArray[np.int64]]:
+    """The clusters of a layer as Eq. 4 keeps them: each without its silent neurons
+    (Z = 0), and silent-only clusters gone; one reduced neuron each, in this order."""
+    active = [g[maxima[g] > 0] for g in groups]
+    return [g for g in active if g.size > 0]
+
+
 def merge_member(
     net: MLPEnsemble,
     m: int,
@@ -104,9 +113,7 @@ def merge_member(
     for layer, (clusters, z_raw) in enumerate(zip(segmentation, maxima, strict=True)):
         width = net.widths[layer]
         z = _check_maxima(z_raw, width, layer)
-        groups = _check_partition(clusters, width, layer)
-        active = [g[z[g] > 0] for g in groups]
-        active = [g for g in active if g.size > 0]  # silent-only clusters vanish
+        active = active_clusters(_check_partition(clusters, width, layer), z)
         k = max(1, len(active))  # an all-silent layer keeps one zero neuron
         s = np.zeros((width, k))
         u = np.zeros((width, k))

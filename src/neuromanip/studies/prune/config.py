@@ -74,6 +74,11 @@ class PruneConfig(Knobs):
         "training episodes per retraining before it counts as not revalidated",
         range=(1, 100_000_000),
     )
+    refit: bool = knob(
+        True,
+        "refit the reduced network's later layers by least squares on the sample episodes "
+        "after Eq. 4, before retraining (False: Eq. 4 weights alone, as the seed)",
+    )
     retrain_learning_rate: float = knob(
         1e-3, "Adam step size of a retraining (training's default: 1e-3)", range=(1e-7, 1.0)
     )

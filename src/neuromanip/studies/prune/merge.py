@@ -8,6 +8,14 @@ all pairs inside it) with d_τ = τ · (the maximum cluster distance), so ``crit
 ``"eq3"`` by default; ``"linkage"`` (the UPGMA merge height) cuts deeper at the same τ.
 Which "maximum cluster distance" the seed means is ``max_distance``
 (``analysis.clustering.READINGS``).
+
+Refit (``refit``, on by default; beyond the seed): Eq. 4 alone loses most of a network's
+skill at τ = 0.2 (measured on three trained 3-joint networks: 277/281/286 successes on
+their fixed goals → 20/121/26), and retraining from there learns about as fast as from
+scratch, so it rarely passes again within its budget. The reduced network's later
+layers are therefore re-solved by least squares on the same sample episodes (the
+original's cluster sums as targets, ``analysis.refit``) before retraining: 190/249/209.
+The Eq. 4 numbers stay in each record (``eq4_successes_after_reduction``).
 """
 
 from __future__ import annotations
@@ -15,14 +23,17 @@ from __future__ import annotations
 from typing import Any
 
 from neuromanip.analysis.merge import prune_member
+from neuromanip.analysis.refit import refit_member
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.studies.prune.measure import sample
 from neuromanip.studies.prune.retrain import Build, Workspace
 from neuromanip.studies.prune.seeds import RETRAIN, SAMPLE, derived_seed
 
 
-def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int) -> Build:
-    """The reduction of ``net`` at threshold ``tau`` on its own sample episodes."""
+def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int, m: int) -> Build:
+    """The reduction of network ``m`` (``net``) at threshold ``tau`` on its own sample
+    episodes: Eq. 4, then (``refit``) the least-squares refit of ``analysis.refit``, with
+    the Eq. 4 network's successes on the network's fixed goals recorded beside."""
 
     def build() -> tuple[MLPEnsemble, dict[str, Any]]:
         obs = sample(ws.arm, net, sample_seed, ws.prune.sample_episodes)
@@ -30,7 +41,14 @@ def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int)
             net, 0, obs, tau, criterion=ws.prune.criterion, reading=ws.prune.max_distance
         )
         silent = [int((z == 0).sum()) for z in result.maxima]
-        return result.net, {"tau": tau, "silent_neurons": silent}
+        info: dict[str, Any] = {"tau": tau, "silent_neurons": silent, "refit": ws.prune.refit}
+        if not ws.prune.refit:
+            return result.net, info
+        eq4_successes, eq4_reward = ws.evaluate(result.net, m)
+        info["eq4_successes_after_reduction"] = eq4_successes
+        info["eq4_final_reward_after_reduction"] = eq4_reward
+        refit = refit_member(net, 0, result.net, result.segmentation, result.maxima, obs)
+        return refit, info
 
     return build
 
@@ -47,7 +65,7 @@ def reduction_steps(
         for k in range(ws.prune.steps):
             ws.log(f"network {m}: reduction step {k + 1}/{ws.prune.steps}")
             build = merge_builder(
-                ws, current, float(ws.prune.tau), derived_seed(ws.dqn.seed, m, SAMPLE, k)
+                ws, current, float(ws.prune.tau), derived_seed(ws.dqn.seed, m, SAMPLE, k), m
             )
             retrain_seed = derived_seed(ws.dqn.seed, m, RETRAIN, k)
             record, current = ws.job(f"net{m}_step{k}", m, current, build, retrain_seed)

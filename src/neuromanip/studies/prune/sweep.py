@@ -24,7 +24,9 @@ def tau_sweep(
                 records.append(first_step[j])  # the same sample, τ and network: step 1
                 continue
             ws.log(f"network {m}: tau sweep {tau:.2f}")
-            build = merge_builder(ws, nets[m], float(tau), derived_seed(ws.dqn.seed, m, SAMPLE, 0))
+            build = merge_builder(
+                ws, nets[m], float(tau), derived_seed(ws.dqn.seed, m, SAMPLE, 0), m
+            )
             seed = derived_seed(ws.dqn.seed, m, SWEEP_RETRAIN, i)
             record, _ = ws.job(f"sweep_tau{tau:.2f}_net{m}", m, nets[m], build, seed)
             records.append(record)
