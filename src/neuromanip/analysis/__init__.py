@@ -20,6 +20,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
         "merge",
         "projection",
         "recording",
+        "refit",
         "sampling",
         "scaling",
     ],
@@ -40,6 +41,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
         "merge": [
             "FoldResult",
             "PruneResult",
+            "active_clusters",
             "fold_layer",
             "fold_layers",
             "member_network",
@@ -47,6 +49,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
             "prune_member",
         ],
         "projection": ["cross_distance", "project", "transform_observations"],
+        "refit": ["refit_member"],
         "projection_metrics": [
             "coverage",
             "layer_errors",
