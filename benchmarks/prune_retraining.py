@@ -17,7 +17,9 @@ Designs (``PruneConfig`` retraining knobs):
 * ``small_step``: Adam 1e-4;
 * ``warm_replay``: ten rounds (320 episodes of the reduced policy) in the replay first;
 * ``small_step_warm_replay``: both;
-* ``explore``: temperature 0.1.
+* ``explore``: temperature 0.1;
+* ``refit_small_step_warm_replay``: the refit, then Adam 1e-4 after ten rounds in the
+  replay.
 
 Per design and network: successes on the network's fixed goals before and after the
 reduction, whether the retraining reached a confirmed pass, its episodes (to the first
@@ -56,6 +58,11 @@ DESIGNS: dict[str, dict[str, Any]] = {
         "retrain_warmup_rounds": 10,
     },
     "explore": {"refit": False, "retrain_temperature": 0.1},
+    "refit_small_step_warm_replay": {
+        "refit": True,
+        "retrain_learning_rate": 1e-4,
+        "retrain_warmup_rounds": 10,
+    },
 }
 
 

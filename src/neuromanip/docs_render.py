@@ -81,6 +81,8 @@ def _scalar_rows(value: Any, prefix: str = "") -> list[tuple[str, str]]:
         return [(prefix[:-1], str(value))]
     if isinstance(value, int | float):
         return [(prefix[:-1], f"{value:.4g}")]
+    if _is_vector(value):  # a short vector (per-layer sizes): one row
+        return [(prefix[:-1], _cell(value))]
     return []
 
 
@@ -97,7 +99,21 @@ def _documented_command(bench_root: Path, name: str) -> str:
     return f"benchmarks/results/{name}.json"
 
 
+def _is_vector(value: Any) -> bool:
+    return (
+        isinstance(value, list)
+        and 0 < len(value) <= 12
+        and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value)
+    )
+
+
+def _is_cell(value: Any) -> bool:
+    return not isinstance(value, dict | list) or _is_vector(value)
+
+
 def _cell(value: Any) -> str:
+    if _is_vector(value):
+        return "[" + " ".join(f"{v:.4g}" for v in value) + "]"
     text = f"{value:.4g}" if isinstance(value, float) else str(value)
     return text.replace("|", "/")
 
@@ -110,11 +126,11 @@ def _grid(value: Any) -> list[tuple[str, dict[str, Any]]] | None:
         items = [(str(i), v) for i, v in enumerate(value)]
     else:
         return None
-    flat = all(
-        isinstance(v, dict) and all(not isinstance(c, dict | list) for c in v.values())
-        for _, v in items
-    )
-    return items if flat else None
+    if not all(isinstance(v, dict) for _, v in items):
+        return None
+    # Cells: scalars and short vectors; nested records (per-network lists) stay in the file.
+    cells = [(name, {c: x for c, x in v.items() if _is_cell(x)}) for name, v in items]
+    return cells if all(cols for _, cols in cells) else None
 
 
 def _grid_table(title: str, items: list[tuple[str, dict[str, Any]]]) -> list[str]:
