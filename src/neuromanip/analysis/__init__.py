@@ -49,7 +49,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
             "prune_member",
         ],
         "projection": ["cross_distance", "project", "transform_observations"],
-        "refit": ["refit_member"],
+        "refit": ["output_error", "refit_member"],
         "projection_metrics": [
             "coverage",
             "layer_errors",

@@ -32,18 +32,28 @@ get distance exactly 0, which the τ = 0 clustering relies on; per episode, dist
 below ``√(c·(‖x_i‖² + ‖x_j‖²))`` (≤ 2e-6 for T = 60) read as 0, and a distance d moves by
 at most ``c·(‖x_i‖² + ‖x_j‖²) / (2d)`` ≤ ``4·(T + 2)·T·u / d`` (2e-9 for T = 60,
 d ≥ 1e-3).
+
+Devices. ``device="cpu"`` (the default) runs the numpy panels above. Any other torch
+device (cuda, cuda:N) runs the same Gram identity in torch float64 there: per block one
+batched GEMM over chunks of equal-length episodes (``xᵀx``, then ``‖x_i‖² + ‖x_j‖² − 2
+x_i·x_j`` with the same shrunk norms and clamp), the full block at once, summed over
+episodes on the device; the result comes back to the CPU as numpy. The two differ only
+by rounding (within 1e-12 on the CPU, ``tests/test_device.py``).
 """
 
 from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
-from typing import Any, Literal, overload
+from typing import TYPE_CHECKING, Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.errors import UserError
+
+if TYPE_CHECKING:
+    import torch
 
 #: Target size of one upper-triangle panel (float64 elements, 2²¹ = 16 MiB). Panels are
 #: the unit of one GEMM call: smaller panels stay in cache (best with one BLAS thread),
@@ -58,6 +68,10 @@ _MIRROR_ROWS = 256
 #: Unit roundoff of float64.
 _U64 = 2.0**-53
 
+#: Elements of one device chunk's Gram batch (float64, 2²⁴ = 128 MiB): episodes per
+#: batched GEMM on a torch device.
+_DEVICE_ELEMENTS = 2**24
+
 
 @overload
 def activation_distance(
@@ -65,6 +79,7 @@ def activation_distance(
     *,
     layerwise: Literal[False] = False,
     layer_sizes: Sequence[int] | None = None,
+    device: str | torch.device = "cpu",
 ) -> NDArray[np.float64]: ...
 
 
@@ -74,6 +89,7 @@ def activation_distance(
     *,
     layerwise: Literal[True],
     layer_sizes: Sequence[int],
+    device: str | torch.device = "cpu",
 ) -> list[NDArray[np.float64]]: ...
 
 
@@ -82,6 +98,7 @@ def activation_distance(
     *,
     layerwise: bool = False,
     layer_sizes: Sequence[int] | None = None,
+    device: str | torch.device = "cpu",
 ) -> NDArray[np.float64] | list[NDArray[np.float64]]:
     """Eq. 2 distances between neurons from their activation series.
 
@@ -96,6 +113,8 @@ def activation_distance(
             all-to-all matrix; cheaper, since the other blocks are never computed).
         layer_sizes: neurons per layer, in the column order of ``acts``; required for
             ``layerwise=True``, and checked to add up to the neuron count when given.
+        device: where the Gram matrices are computed: cpu (numpy panels) or a torch
+            device (cuda, cuda:N; module docstring). The result is numpy on the CPU.
 
     Returns:
         Symmetric float64 matrix (or list of them) with zero diagonal: entry (i, j) is
@@ -103,9 +122,10 @@ def activation_distance(
 
     Raises:
         UserError: an empty episode list, an episode that is not 2-D or has no steps,
-            mismatched neuron counts, NaN/inf or negative activations, or layer sizes
-            that do not fit.
+            mismatched neuron counts, NaN/inf or negative activations, layer sizes
+            that do not fit, or a device that is malformed or not available here.
     """
+    on_device = None if isinstance(device, str) and device == "cpu" else _torch_device(device)
     episodes = _check_episodes(acts)
     n = episodes[0].shape[1]
     blocks = _segments(n, layerwise=layerwise, layer_sizes=layer_sizes)
@@ -115,6 +135,9 @@ def activation_distance(
     z_max = np.max([ep.max(axis=0) for ep in episodes], axis=0).astype(np.float64)
     inv_z = np.zeros(n)
     np.divide(1.0, z_max, out=inv_z, where=z_max > 0)
+    if on_device is not None and on_device.type != "cpu":
+        accs = _device_distances(episodes, inv_z, blocks, on_device)
+        return accs if layerwise else accs[0]
 
     # One float64 accumulator per block (the whole matrix, or one per layer).
     accs = [np.zeros((b - a, b - a)) for a, b in blocks]
@@ -153,6 +176,56 @@ def activation_distance(
         acc /= len(episodes)
         _mirror_upper(acc)
     return accs if layerwise else accs[0]
+
+
+def _torch_device(device: str | torch.device) -> torch.device:
+    """The checked torch device (imports torch only when a device other than "cpu" is
+    named)."""
+    from neuromanip.nets.mlp import resolve_device
+
+    return resolve_device(device, option="device")
+
+
+def _device_distances(
+    episodes: Sequence[NDArray[np.floating]],
+    inv_z: NDArray[np.float64],
+    blocks: Sequence[tuple[int, int]],
+    device: torch.device,
+) -> list[NDArray[np.float64]]:
+    """Eq. 2 per block on a torch ``device`` (module docstring), as numpy on the CPU:
+    the episode mean of ``sqrt(max(s_i + s_j − 2 x_i·x_j, 0))``, mirrored, zero diagonal."""
+    import torch
+
+    f64 = torch.float64
+    scale = torch.as_tensor(inv_z, dtype=f64, device=device)
+    accs = [torch.zeros((b - a, b - a), dtype=f64, device=device) for a, b in blocks]
+    widest = max(b - a for a, b in blocks)
+    per_chunk = max(1, _DEVICE_ELEMENTS // (widest * widest))
+    start = 0
+    while start < len(episodes):
+        # A chunk: consecutive episodes of one length, at most ``per_chunk`` of them.
+        steps = episodes[start].shape[0]
+        stop = start + 1
+        while (
+            stop < len(episodes) and stop - start < per_chunk and episodes[stop].shape[0] == steps
+        ):
+            stop += 1
+        # x_i = z_i / Z_i per episode: chunk × steps × neurons, float64 on the device.
+        x = torch.as_tensor(np.stack(episodes[start:stop]), dtype=f64, device=device) * scale
+        # Squared norms, shrunk by the Gram identity's rounding bound (module docstring).
+        sq = (x * x).sum(dim=1) * (1.0 - 4.0 * (steps + 2) * _U64)
+        for (a, b), acc in zip(blocks, accs, strict=True):
+            xb, sb = x[:, :, a:b], sq[:, a:b]
+            # ‖x_i − x_j‖² = s_i + s_j − 2 x_i·x_j, one batched GEMM for the chunk.
+            d2 = torch.baddbmm(sb[:, :, None] + sb[:, None, :], xb.transpose(1, 2), xb, alpha=-2)
+            acc += d2.clamp_(min=0.0).sqrt_().sum(dim=0)
+        start = stop
+    out = []
+    for acc in accs:
+        # Eq. 2: mean over episodes; the upper triangle mirrored, exact zero diagonal.
+        upper = torch.triu(acc / len(episodes), diagonal=1)
+        out.append((upper + upper.T).cpu().numpy())
+    return out
 
 
 def pairwise_values(distance: ArrayLike) -> NDArray[np.float64]:

@@ -6,6 +6,9 @@ obs_dim``, and the network is run on all of them in batches without gradients. R
 the network's own greedy episodes out first, and the issue's combined form
 ``record_activations(policy_or_checkpoint, env_id, episodes, seed)``, are in
 ``analysis.sampling``, which calls this module (never the other way round).
+
+The forward passes run on the torch ``device`` asked for (default the CPU, whatever
+device the network is on); the activations come back as numpy arrays on the CPU.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import torch
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.errors import UserError
-from neuromanip.nets.mlp import MLPEnsemble
+from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 
 #: Observations per forward batch (bounds torch's temporary memory).
 _BATCH_ROWS = 16384
@@ -29,6 +32,7 @@ def record_activations(
     observations: ArrayLike,
     *,
     members: Sequence[int] | None = None,
+    device: str | torch.device = "cpu",
 ) -> list[NDArray[np.float32]]:
     """Post-ReLU activations of every hidden layer for given episodes.
 
@@ -45,6 +49,8 @@ def record_activations(
             one set of episodes per ensemble member (M = ``net.members``, indexed by
             member id), finite values in the network's input units.
         members: member ids to record (default: all, in order).
+        device: torch device the forward passes run on (cpu, cuda, cuda:N); the
+            network's weights are copied there, the result comes back to the CPU.
 
     Returns:
         One float32 array per hidden layer, shape ``len(members) × episodes × steps ×
@@ -52,9 +58,10 @@ def record_activations(
         of member ``members[k]`` (the network's activation unit, ≥ 0).
 
     Raises:
-        UserError: observations of the wrong shape or width, NaN/inf, or a member id out
-            of range.
+        UserError: observations of the wrong shape or width, NaN/inf, a member id out
+            of range, or a device that is malformed or not available here.
     """
+    target = resolve_device(device, option="device")
     if not isinstance(net, MLPEnsemble):
         from neuromanip.rl.policy import load_network
 
@@ -87,20 +94,21 @@ def record_activations(
     dtype = net.weight(0).dtype
     flat = obs.reshape(*obs.shape[:-3], rows, net.in_dim)
     out = [np.empty((len(ids), rows, w), dtype=np.float32) for w in net.widths]
-    index = torch.tensor(ids)
+    index = torch.tensor(ids, device=net.device)
     with torch.no_grad():
-        weights = [net.weight(layer)[index] for layer in range(net.n_layers - 1)]
-        biases = [net.bias(layer)[index] for layer in range(net.n_layers - 1)]
+        weights = [net.weight(layer)[index].to(target) for layer in range(net.n_layers - 1)]
+        biases = [net.bias(layer)[index].to(target) for layer in range(net.n_layers - 1)]
         for r0 in range(0, rows, _BATCH_ROWS):
             r1 = min(r0 + _BATCH_ROWS, rows)
             if per_member:
-                x = torch.as_tensor(flat[ids, r0:r1], dtype=dtype)
+                x = torch.as_tensor(flat[ids, r0:r1], dtype=dtype).to(target)
             else:
-                x = torch.as_tensor(flat[r0:r1], dtype=dtype).expand(len(ids), -1, -1)
+                x = torch.as_tensor(flat[r0:r1], dtype=dtype).to(target)
+                x = x.expand(len(ids), -1, -1)
             h = x
             for layer, (w, b) in enumerate(zip(weights, biases, strict=True)):
                 h = torch.relu(torch.baddbmm(b, h, w))
-                out[layer][:, r0:r1] = h.numpy()
+                out[layer][:, r0:r1] = h.cpu().numpy()
     return [a.reshape(len(ids), episodes, steps, a.shape[-1]) for a in out]
 
 

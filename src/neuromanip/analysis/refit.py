@@ -17,6 +17,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import torch
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.analysis.merge import _build, _check_member, active_clusters
@@ -93,3 +94,13 @@ def refit_member(
         biases.append(b)
         zeta = np.maximum(zeta @ w + b, 0.0)
     return _build(reduced, weights, [b.reshape(1, -1) for b in biases])
+
+
+def output_error(original: MLPEnsemble, reduced: MLPEnsemble, observations: ArrayLike) -> float:
+    """Mean squared difference of member 0's outputs (Q-values) of two networks on
+    ``observations`` (any shape ending in obs_dim)."""
+    x = torch.as_tensor(np.asarray(observations, dtype=np.float32).reshape(1, -1, original.in_dim))
+    with torch.no_grad():
+        a = original(x.expand(original.members, -1, -1))[0].double()
+        b = reduced(x)[0].double()
+    return float(((a - b) ** 2).mean())

@@ -30,6 +30,11 @@ episodes (two generators).
 Observation k of an episode is the input the network acted on at step k (k = 0 … T − 1),
 so there are exactly ``max_steps`` observations per episode; the reaching tasks never end
 early, so every episode has the same length.
+
+Devices. ``device`` (default the CPU) is where the networks run: the batched rollout's
+greedy forward passes (the arms stay numpy on the CPU; each step's observations go there
+in one batch, the actions come back in one) and the recording. The Gymnasium path steps
+one observation at a time, which the CPU does best, so its rollout stays there.
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.analysis import recording
 from neuromanip.errors import UserError
-from neuromanip.nets.mlp import MLPEnsemble
+from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 from neuromanip.rl.validation import greedy_actions
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
@@ -62,6 +67,7 @@ def sample_episode_observations(
     *,
     arm: ArmConfig | None = None,
     member: int | None = None,
+    device: str | torch.device = "cpu",
 ) -> NDArray[np.float32]:
     """Greedy episodes of a network on the fast planar arm: the observations it acted on.
 
@@ -75,6 +81,7 @@ def sample_episode_observations(
         seed: member m's goals and start poses come from ``default_rng([seed, m])``.
         arm: the arm configuration (default: the file's, or ``ArmConfig(n_joints)``).
         member: roll out only this member (the result then has no member axis).
+        device: torch device of the greedy forward passes (cpu, cuda, cuda:N).
 
     Returns:
         float32 Eq. 1 observations, ``members × episodes × steps × obs_dim`` (or
@@ -82,8 +89,10 @@ def sample_episode_observations(
 
     Raises:
         UserError: a non-positive episode count, a member out of range, an arm that does
-            not fit the network, or an unreadable policy file.
+            not fit the network, an unreadable policy file, or a device that is
+            malformed or not available here.
     """
+    target = resolve_device(device, option="device")
     net, arm_config = _resolve(net_or_path, n_joints, arm)
     if not (isinstance(episodes, int | np.integer) and int(episodes) >= 1):
         raise UserError(f"episodes: {episodes!r} is not allowed; use an integer >= 1")
@@ -92,7 +101,7 @@ def sample_episode_observations(
         raise UserError(f"member {member} out of range for an ensemble of {net.members}")
     ids = list(range(net.members)) if member is None else [int(member)]
     state = {k: v[ids] for k, v in net.state_dict().items()}
-    acting = MLPEnsemble.from_state(state, in_dim=net.in_dim, out_dim=net.out_dim)
+    acting = MLPEnsemble.from_state(state, in_dim=net.in_dim, out_dim=net.out_dim).to(target)
 
     count = len(ids)
     steps, obs_dim = arm_config.max_steps, arm_config.obs_dim
@@ -106,9 +115,9 @@ def sample_episode_observations(
         for t in range(steps):
             obs = arms.observe().astype(np.float32).reshape(count, episodes, obs_dim)
             out[:, :, t] = obs
-            q = acting(torch.from_numpy(obs))
+            q = acting(torch.from_numpy(obs).to(target))
             act = greedy_actions(q, arm_config.n_joints).reshape(count * episodes, -1)
-            arms.step(act.numpy())
+            arms.step(act.cpu().numpy())
     return out[0] if member is not None else out
 
 
@@ -121,6 +130,7 @@ def record_policy_activations(
     n_joints: int | None = None,
     arm: ArmConfig | None = None,
     member: int | None = None,
+    device: str | torch.device = "cpu",
 ) -> list[NDArray[np.float32]]:
     """Hidden-layer activations of a network over its own greedy sample episodes.
 
@@ -133,20 +143,23 @@ def record_policy_activations(
         seed: see the module docstring.
         n_joints, arm: as for :func:`sample_episode_observations`.
         member: record only this member.
+        device: torch device of the batched rollout and of the recording (module
+            docstring).
 
     Returns:
         As :func:`analysis.recording.record_activations`: one float32 array per hidden
         layer, ``members × episodes × steps × width_l`` (members = 1 with ``member``);
         post-ReLU activations.
     """
+    target = resolve_device(device, option="device")
     net, arm_config = _resolve(policy_or_checkpoint, n_joints, arm)
     if env_id == FAST_ENV_ID:
         obs = sample_episode_observations(
-            net, episodes=episodes, seed=seed, arm=arm_config, member=member
+            net, episodes=episodes, seed=seed, arm=arm_config, member=member, device=target
         )
         if member is not None:
-            return recording.record_activations(net, obs, members=[int(member)])
-        return recording.record_activations(net, obs)
+            return recording.record_activations(net, obs, members=[int(member)], device=target)
+        return recording.record_activations(net, obs, device=target)
     ids = list(range(net.members)) if member is None else [int(member)]
     if any(not 0 <= m < net.members for m in ids):
         raise UserError(f"member {member} out of range for an ensemble of {net.members}")
@@ -155,7 +168,7 @@ def record_policy_activations(
     )
     full = np.zeros((net.members, *per_member.shape[1:]), dtype=np.float32)
     full[ids] = per_member
-    return recording.record_activations(net, full, members=ids)
+    return recording.record_activations(net, full, members=ids, device=target)
 
 
 def record_activations(
@@ -165,6 +178,7 @@ def record_activations(
     seed: int | None = None,
     *,
     members: Sequence[int] | None = None,
+    device: str | torch.device = "cpu",
 ) -> list[NDArray[np.float32]]:
     """Post-ReLU activations of every hidden layer, in either of the issue's two forms.
 
@@ -176,19 +190,21 @@ def record_activations(
       (:func:`record_policy_activations`; ``episodes`` defaults to the paper's m = 500,
       ``seed`` to 0), then ``members`` (default: all) are kept.
 
+    Both run the networks on ``device`` (default the CPU) and return numpy on the CPU.
+
     Raises:
         UserError: ``episodes`` or ``seed`` with given observations, or as the two
             functions above.
     """
     if isinstance(observations, str):
-        return _record_policy(net, observations, episodes, seed, members)
+        return _record_policy(net, observations, episodes, seed, members, device)
     if episodes is not None or seed is not None:
         raise UserError(
             "record_activations: episodes and seed belong to the env_id form "
             "record_activations(policy, env_id, episodes, seed); with given observations "
             "leave them out"
         )
-    return recording.record_activations(net, observations, members=members)
+    return recording.record_activations(net, observations, members=members, device=device)
 
 
 def _record_policy(
@@ -197,10 +213,13 @@ def _record_policy(
     episodes: int | None,
     seed: int | None,
     members: Sequence[int] | None,
+    device: str | torch.device,
 ) -> list[NDArray[np.float32]]:
     """The env_id form of :func:`record_activations`: roll out, then record."""
     episodes = 500 if episodes is None else episodes  # the paper's m = 500
-    layers = record_policy_activations(source, env_id, episodes, 0 if seed is None else seed)
+    layers = record_policy_activations(
+        source, env_id, episodes, 0 if seed is None else seed, device=device
+    )
     if members is None:
         return layers
     count = layers[0].shape[0]
@@ -258,8 +277,9 @@ def _gym_observations(
         raise UserError(f"env_id: {env_id!r} is not a registered Gymnasium id")
     options: dict[str, Any] = {k: v for k, v in dataclasses.asdict(arm).items() if k != "n_joints"}
     env = gym.make(env_id, n_joints=arm.n_joints, **options)
-    weights = [net.weight(k)[m : m + 1] for k in range(net.n_layers)]
-    biases = [net.bias(k)[m : m + 1] for k in range(net.n_layers)]
+    # One observation a step: on the CPU, wherever the network is.
+    weights = [net.weight(k)[m : m + 1].cpu() for k in range(net.n_layers)]
+    biases = [net.bias(k)[m : m + 1].cpu() for k in range(net.n_layers)]
     runs: list[NDArray[np.float32]] = []
     try:
         for e in range(int(episodes)):

@@ -104,6 +104,9 @@ def reach_train(
         ),
     ] = None,
     quiet: Annotated[bool, typer.Option(help="no progress bar")] = False,
+    device: Annotated[
+        str | None, typer.Option(help=f"{doc_of(DQNConfig, 'device')} (default: cpu)")
+    ] = None,
 ) -> None:
     """Train DQN networks on the planar arm until they pass the validation test."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
@@ -118,6 +121,7 @@ def reach_train(
             "seed": seed,
             "budget_episodes": budget_episodes,
             "transfer_episodes": transfer_episodes,
+            "device": device,
         }
         arm, dqn, transfer = train_configs(scale, joints, given)
         arm, dqn = parse_sets(set_ or [], arm, dqn)

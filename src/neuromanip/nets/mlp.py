@@ -3,10 +3,14 @@
 ``MLPEnsemble`` holds M networks of identical shape as stacked weights, so M networks
 cost one ``baddbmm`` per layer. Member m's initial weights come from its own generator
 seeded with ``seeds[m]``: training M members together is the same computation as
-training each alone (see ``tests/test_ensemble_equivalence.py``).
+training each alone (see ``tests/test_dqn.py``).
 
 Weights are stored as ``weight{l}`` of shape (M, in, out) and ``bias{l}`` of shape
 (M, 1, out); layer l maps layer l−1's neurons (or the inputs) to layer l's.
+
+Devices. An ensemble is built (and initialised, from CPU generators) on the CPU and moved
+with ``.to(device)``; :func:`resolve_device` is the one check of a device a user names
+(the trainer's and the analysis' ``device``).
 """
 
 from __future__ import annotations
@@ -15,6 +19,41 @@ from collections.abc import Sequence
 
 import torch
 from torch import nn
+
+from neuromanip.errors import UserError
+
+#: What a device option allows, for its error messages.
+DEVICES_ALLOWED = "use cpu, cuda or cuda:N"
+
+
+def resolve_device(device: str | torch.device, *, option: str = "--device") -> torch.device:
+    """The torch device ``device`` names; ``UserError`` in one line naming ``option`` unless
+    it is the CPU or a CUDA device that exists here (the meta device, other kinds and
+    malformed names are refused)."""
+    if isinstance(device, torch.device):
+        resolved = device
+    elif isinstance(device, str):
+        try:
+            resolved = torch.device(device)
+        except RuntimeError:
+            raise UserError(f"{option}: {device!r} is not allowed; {DEVICES_ALLOWED}") from None
+    else:
+        raise UserError(f"{option}: {device!r} is not allowed; {DEVICES_ALLOWED}")
+    if resolved.type not in ("cpu", "cuda"):
+        raise UserError(f"{option}: {str(resolved)!r} is not allowed; {DEVICES_ALLOWED}")
+    if resolved.type == "cuda":
+        if not torch.cuda.is_available():
+            raise UserError(
+                f"{option}: {str(resolved)!r} is not available here "
+                "(torch.cuda.is_available() is False); use cpu"
+            )
+        count = torch.cuda.device_count()
+        if resolved.index is not None and resolved.index >= count:
+            raise UserError(
+                f"{option}: {str(resolved)!r} is not available here (torch.cuda.device_count() "
+                f"is {count}); use cuda:0 to cuda:{count - 1} or cpu"
+            )
+    return resolved
 
 
 class MLPEnsemble(nn.Module):
@@ -65,6 +104,11 @@ class MLPEnsemble(nn.Module):
         """Stacked bias of ``layer``, shape (M, 1, out)."""
         return getattr(self, f"bias{layer}")
 
+    @property
+    def device(self) -> torch.device:
+        """The device the weights are on."""
+        return self.weight(0).device
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """Outputs (M, B, out) for inputs (M, B, in)."""
         h = x
@@ -84,8 +128,9 @@ class MLPEnsemble(nn.Module):
         return torch.baddbmm(self.bias(last), h, self.weight(last)), hidden
 
     def member_state(self, m: int) -> dict[str, torch.Tensor]:
-        """Weights of member ``m`` alone, as an ensemble of one (keys as in state_dict)."""
-        return {k: v[m : m + 1].detach().clone() for k, v in self.state_dict().items()}
+        """Weights of member ``m`` alone, as an ensemble of one (keys as in state_dict),
+        copied to the CPU (for saving, whatever device the ensemble is on)."""
+        return {k: v[m : m + 1].detach().to("cpu", copy=True) for k, v in self.state_dict().items()}
 
     @classmethod
     def from_state(

@@ -4,11 +4,16 @@ can show their knobs. ``rl.dqn`` re-exports it."""
 from __future__ import annotations
 
 import dataclasses
+import re
 
 from neuromanip.config import Knobs, check_range, knob
 from neuromanip.errors import UserError
 
 ALLOWED_WIDTHS = (16, 32, 48, 64, 128, 256, 512)
+
+#: Device names a configuration may hold (availability is checked where training starts,
+#: ``nets.mlp.resolve_device``).
+DEVICE_FORMAT = re.compile(r"cpu|cuda(:[0-9]+)?")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,9 +62,15 @@ class DQNConfig(Knobs):
         "torch intra-op threads while training; these small matrices run fastest on one "
         "(measured: 24 us vs 1 ms per layer with two threads on a loaded 2-core machine)",
     )
+    device: str = knob(
+        "cpu",
+        "device the networks, optimiser, replay memory and per-step tensors live on: cpu, "
+        "cuda or cuda:N (the arm simulator stays on the CPU)",
+    )
 
     def check(self) -> None:
-        """The allowed widths, counts and per-layer widths; the temperature decays."""
+        """The allowed widths, counts and per-layer widths; the temperature decays; the
+        device name's format (cpu, cuda, cuda:N)."""
         if self.width not in ALLOWED_WIDTHS:
             allowed = ", ".join(str(w) for w in ALLOWED_WIDTHS)
             raise UserError(f"--width: {self.width!r} is not allowed; choose one of {allowed}")
@@ -74,6 +85,8 @@ class DQNConfig(Knobs):
         check_range(
             "DQNConfig", "temperature_end", self.temperature_end, 1e-6, self.temperature_start
         )
+        if not (isinstance(self.device, str) and DEVICE_FORMAT.fullmatch(self.device)):
+            raise UserError(f"--device: {self.device!r} is not allowed; use cpu, cuda or cuda:N")
 
     @property
     def widths(self) -> tuple[int, ...]:

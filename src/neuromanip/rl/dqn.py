@@ -21,6 +21,14 @@ Members never share data: member m's initial weights, arms, exploration and repl
 sampling come only from generators seeded by ``seed + m``, and the loss is the sum of
 the members' own losses, so training M networks together computes what M separate
 runs would.
+
+Devices (``DQNConfig.device``): the online and target networks, the Adam moments, the
+replay memory and the round's histories live on the configured torch device; the arms
+are simulated on the CPU (numpy), so each control step moves the observations there in
+one batch and the chosen actions back in one. Random draws stay on the CPU (see
+``_streams``), and checkpoints hold CPU tensors that load onto the configured device, so
+a run saved on one device resumes on another. On the CPU every number is the same as
+before devices existed (``tests/test_device.py``).
 """
 
 from __future__ import annotations
@@ -31,7 +39,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from neuromanip.nets.mlp import MLPEnsemble
+from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 from neuromanip.rl.config import ALLOWED_WIDTHS as ALLOWED_WIDTHS
 from neuromanip.rl.config import DQNConfig as DQNConfig
 from neuromanip.rl.replay import EnsembleReplay
@@ -48,7 +56,14 @@ CONFIRM_STREAM = 4
 
 
 def _streams(seed: int) -> dict[str, Any]:
-    """Independent random streams of one network, all derived from its seed."""
+    """Independent random streams of one network, all derived from its seed.
+
+    The torch generators are CPU generators whatever ``DQNConfig.device`` is: a
+    torch.Generator belongs to one device and a CUDA generator draws different numbers
+    from the same seed, so exploration noise and replay indices are drawn on the CPU and
+    then moved. That keeps a CPU run's numbers exactly what they were, keeps the draws the
+    same on every device, and lets a checkpoint's generator states resume anywhere.
+    """
     children = np.random.SeedSequence(seed).spawn(4)
     init, env, explore, sample = (int(c.generate_state(1, np.uint64)[0] >> 1) for c in children)
     return {
@@ -80,6 +95,7 @@ class EnsembleDQN:
         Xavier initialisation, e.g. to retrain a pruned network."""
         self.arm_config = arm
         self.config = config
+        self.device = resolve_device(config.device)
         m = config.networks
         self.seeds = [config.member_seed(i) for i in range(m)]
         streams = [_streams(s) for s in self.seeds]
@@ -87,25 +103,34 @@ class EnsembleDQN:
         self.explore_gens: list[torch.Generator] = [s["explore"] for s in streams]
         self.sample_gens: list[torch.Generator] = [s["sample"] for s in streams]
         n = arm.n_joints
+        # Built and initialised on the CPU (CPU generators), then moved to the device.
         self.online = MLPEnsemble(
             arm.obs_dim, config.widths, 3 * n, seeds=[s["init_seed"] for s in streams]
         )
         if initial_state is not None:
             self.online.load_state_dict(initial_state)
+        self.online.to(self.device)
         self.target = MLPEnsemble(arm.obs_dim, config.widths, 3 * n, seeds=[0] * m)
+        self.target.to(self.device)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(
             self.online.parameters(), lr=config.learning_rate, foreach=True
         )
-        self.replay = EnsembleReplay(m, config.buffer_size, arm.obs_dim, n)
+        self.replay = EnsembleReplay(m, config.buffer_size, arm.obs_dim, n, device=self.device)
         self.arms = PlanarArmBatch(arm, batch=m * config.envs_per_network)
         self.rounds = 0
         self.steps_per_arm = 0
         self.updates = 0
         self.validations = 0
         self.confirmations = 0
-        self.last_loss = math.nan
+        self._last_loss: torch.Tensor | None = None
+
+    @property
+    def last_loss(self) -> float:
+        """Mean loss over networks of the latest update (NaN before the first); read
+        once per round, so a device run does not wait for it at every step."""
+        return math.nan if self._last_loss is None else float(self._last_loss)
 
     # -- acting ---------------------------------------------------------------------------
     def temperature(self) -> float:
@@ -115,10 +140,14 @@ class EnsembleDQN:
         return float(c.temperature_start * (c.temperature_end / c.temperature_start) ** frac)
 
     def explore_actions(self, q: torch.Tensor) -> torch.Tensor:
-        """Softmax exploration per joint triplet via Gumbel-max: (M, B, 3n) -> (M, B, n)."""
+        """Softmax exploration per joint triplet via Gumbel-max: (M, B, 3n) -> (M, B, n),
+        on the device of ``q``."""
         m, b, _ = q.shape
         n = self.arm_config.n_joints
+        # Uniforms from the members' CPU generators, then moved (``_streams``: the same
+        # draws on every device).
         u = torch.stack([torch.rand(b, n, 3, generator=g) for g in self.explore_gens])
+        u = u.to(q.device)
         gumbel = -torch.log(-torch.log(u.clamp(1e-12, 1.0 - 1e-7)))
         return (q.reshape(m, b, n, 3) / self.temperature() + gumbel).argmax(dim=-1)
 
@@ -131,22 +160,28 @@ class EnsembleDQN:
             mask = np.zeros(m * b, dtype=bool)
             mask[i * b : (i + 1) * b] = True
             self.arms.reset(rng, mask)
-        obs_hist = torch.empty(steps + 1, m, b, arm.obs_dim)
-        act_hist = torch.empty(steps, m, b, n, dtype=torch.int64)
-        rew_hist = torch.empty(steps, m, b, dtype=torch.float64)
-        obs = torch.as_tensor(self.arms.observe(), dtype=torch.float32).reshape(m, b, -1)
+        dev = self.device
+        obs_hist = torch.empty(steps + 1, m, b, arm.obs_dim, device=dev)
+        act_hist = torch.empty(steps, m, b, n, dtype=torch.int64, device=dev)
+        rew_hist = torch.empty(steps, m, b, dtype=torch.float64, device=dev)
+        obs = self._observe()
         learning_starts = c.learning_starts_rounds * b * steps
         for t in range(steps):
             obs_hist[t] = obs
             with torch.no_grad():
                 act = self.explore_actions(self.online(obs))
-            reward = self.arms.step(act.reshape(m * b, n).numpy())
-            obs = torch.as_tensor(self.arms.observe(), dtype=torch.float32).reshape(m, b, -1)
-            act_hist[t] = act
-            rew_hist[t] = torch.as_tensor(reward).reshape(m, b)
-            self.steps_per_arm += 1
+            # The arms are numpy on the CPU: the actions go there in one batch.
+            act_cpu = act.reshape(m * b, n).cpu().numpy()
+            # The update learns from the replay memory only (this round's transitions are
+            # pushed at its end), so it is issued before the arms step: on a GPU it runs
+            # while the CPU simulates; on the CPU the order changes no number.
             if self.replay.size >= learning_starts:
-                self.last_loss = self.update()
+                self._last_loss = self._update()
+            reward = self.arms.step(act_cpu)
+            obs = self._observe()
+            act_hist[t] = act
+            rew_hist[t] = torch.as_tensor(reward, device=dev).reshape(m, b)
+            self.steps_per_arm += 1
         obs_hist[steps] = obs
         self._store(obs_hist, act_hist, rew_hist)
         self.rounds += 1
@@ -156,18 +191,26 @@ class EnsembleDQN:
             "train_success_rate": float((final >= arm.success_reward).double().mean()),
         }
 
+    def _observe(self) -> torch.Tensor:
+        """The arms' observations (M, B, obs_dim) as float32 on the device, in one move."""
+        c = self.config
+        obs = torch.as_tensor(self.arms.observe(), dtype=torch.float32)
+        return obs.reshape(c.networks, c.envs_per_network, -1).to(self.device)
+
     def _store(self, obs: torch.Tensor, act: torch.Tensor, rew: torch.Tensor) -> None:
-        """Turn one round's histories into n-step transitions and push them."""
+        """Turn one round's histories (on one device) into n-step transitions and push
+        them."""
         c = self.config
         steps = act.shape[0]
         r = ((rew - c.reward_shift) * c.reward_scale).float()
-        horizon = torch.clamp(steps - torch.arange(steps), max=c.n_step)  # h_t = min(n, T − t)
+        t_index = torch.arange(steps, device=r.device)
+        horizon = torch.clamp(steps - t_index, max=c.n_step)  # h_t = min(n, T − t)
         ret = torch.zeros_like(r)
         for k in range(c.n_step):
-            valid = (torch.arange(steps) + k < steps).float()[:, None, None]
+            valid = (t_index + k < steps).float()[:, None, None]
             shifted = torch.roll(r, -k, dims=0) * valid
             ret += (c.gamma**k) * shifted
-        next_obs = obs[torch.arange(steps) + horizon]
+        next_obs = obs[t_index + horizon]
         discount = (c.gamma ** horizon.double()).float()[:, None, None].expand_as(r)
 
         def flat(x: torch.Tensor) -> torch.Tensor:
@@ -179,6 +222,12 @@ class EnsembleDQN:
     # -- learning ---------------------------------------------------------------------------
     def update(self) -> float:
         """One gradient step on every network; returns the mean loss over networks."""
+        loss = self._update()
+        self._last_loss = loss
+        return float(loss)
+
+    def _update(self) -> torch.Tensor:
+        """``update`` without waiting for the device: the mean loss as a 0-d tensor."""
         c = self.config
         n = self.arm_config.n_joints
         obs, act, ret, next_obs, discount = self.replay.sample(c.batch_size, self.sample_gens)
@@ -205,13 +254,13 @@ class EnsembleDQN:
                 list(self.target.parameters()), list(self.online.parameters()), c.target_tau
             )
         self.updates += 1
-        return float(loss_per_net.detach().mean())
+        return loss_per_net.detach().mean()
 
     # -- evaluation -------------------------------------------------------------------------
     def final_rewards(self, stream: int, index: int, episodes: int = VALIDATION_EPISODES):
         """Greedy final rewards (M, episodes) on fresh goals of ``stream``/``index``."""
         rngs = validation_rngs(self.seeds, stream, index)
-        return run_greedy_episodes(self.online, self.arm_config, rngs, episodes)
+        return run_greedy_episodes(self.online, self.arm_config, rngs, episodes, device=self.device)
 
     def validate(self) -> np.ndarray:
         """The paper's validation test on 300 fresh episodes: successes per network."""
@@ -227,24 +276,27 @@ class EnsembleDQN:
         return (rewards >= self.arm_config.success_reward).sum(axis=1)
 
     def act_greedy(self, obs: torch.Tensor) -> torch.Tensor:
-        """Greedy actions (M, B, n) for observations (M, B, obs_dim)."""
+        """Greedy actions (M, B, n) on the CPU for observations (M, B, obs_dim) on any
+        device."""
         with torch.no_grad():
-            return greedy_actions(self.online(obs), self.arm_config.n_joints)
+            q = self.online(obs.to(self.device))
+            return greedy_actions(q, self.arm_config.n_joints).cpu()
 
     # -- checkpoint state -------------------------------------------------------------------
     def state_tensors(self) -> dict[str, torch.Tensor]:
-        """Everything needed to resume, as named tensors."""
+        """Everything needed to resume, as named CPU tensors (whatever the device)."""
         tensors: dict[str, torch.Tensor] = {}
         for k, v in self.online.state_dict().items():
-            tensors[f"online.{k}"] = v
+            tensors[f"online.{k}"] = v.cpu()
         for k, v in self.target.state_dict().items():
-            tensors[f"target.{k}"] = v
+            tensors[f"target.{k}"] = v.cpu()
         for i, p in enumerate(self.online.parameters()):
             st = self.optimizer.state.get(p, {})
             if st:
-                tensors[f"adam.{i}.exp_avg"] = st["exp_avg"]
-                tensors[f"adam.{i}.exp_avg_sq"] = st["exp_avg_sq"]
-                tensors[f"adam.{i}.step"] = torch.as_tensor(st["step"]).reshape(1).float()
+                tensors[f"adam.{i}.exp_avg"] = st["exp_avg"].cpu()
+                tensors[f"adam.{i}.exp_avg_sq"] = st["exp_avg_sq"].cpu()
+                step = torch.as_tensor(st["step"]).cpu()
+                tensors[f"adam.{i}.step"] = step.reshape(1).float()
         for i, g in enumerate(self.explore_gens):
             tensors[f"rng.explore.{i}"] = g.get_state()
         for i, g in enumerate(self.sample_gens):
@@ -265,22 +317,24 @@ class EnsembleDQN:
         }
 
     def load_state(self, tensors: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
-        """Restore from ``state_tensors`` and ``state_meta``."""
+        """Restore from ``state_tensors`` and ``state_meta`` (tensors on any device,
+        placed on this learner's: a run resumes on another device than it was saved on)."""
         prefix_online = {k[7:]: v for k, v in tensors.items() if k.startswith("online.")}
         prefix_target = {k[7:]: v for k, v in tensors.items() if k.startswith("target.")}
         self.online.load_state_dict(prefix_online)
         self.target.load_state_dict(prefix_target)
         for i, p in enumerate(self.online.parameters()):
             if f"adam.{i}.exp_avg" in tensors:
+                # Adam keeps its (non-capturable) step count on the CPU, moments by p.
                 self.optimizer.state[p] = {
-                    "exp_avg": tensors[f"adam.{i}.exp_avg"].clone(),
-                    "exp_avg_sq": tensors[f"adam.{i}.exp_avg_sq"].clone(),
+                    "exp_avg": tensors[f"adam.{i}.exp_avg"].to(p.device, copy=True),
+                    "exp_avg_sq": tensors[f"adam.{i}.exp_avg_sq"].to(p.device, copy=True),
                     "step": torch.tensor(float(tensors[f"adam.{i}.step"][0])),
                 }
         for i, g in enumerate(self.explore_gens):
-            g.set_state(tensors[f"rng.explore.{i}"])
+            g.set_state(tensors[f"rng.explore.{i}"].cpu())
         for i, g in enumerate(self.sample_gens):
-            g.set_state(tensors[f"rng.sample.{i}"])
+            g.set_state(tensors[f"rng.sample.{i}"].cpu())
         self.replay.load(tensors, int(meta["replay_pointer"]))
         for rng, state in zip(self.env_rngs, meta["env_rngs"], strict=True):
             rng.bit_generator.state = state

@@ -3,10 +3,14 @@
 300 test episodes; an episode succeeds when its final reward is at least r̄ = 0.9; a
 network passes when the one-sided binomial test rejects "accuracy ≤ ρ̄ = 0.9" at
 α = 0.05, i.e. when P(X ≥ k | n = 300, p = 0.9) ≤ 0.05 for its k successes (k ≥ 279).
+
+The arms are simulated on the CPU (numpy); the Q-function may live on any torch device:
+each step's observations go to it in one batch and the actions come back in one.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from functools import lru_cache
 
@@ -38,16 +42,33 @@ def greedy_actions(q_values: torch.Tensor, n_joints: int) -> torch.Tensor:
     return q_values.reshape(*q_values.shape[:-1], n_joints, 3).argmax(dim=-1)
 
 
+def device_of(q_function: Callable[[torch.Tensor], torch.Tensor]) -> torch.device:
+    """The device a Q-function's inputs belong on: that of its first parameter when it is
+    a ``torch.nn.Module`` (or a bound method of one), else the CPU."""
+    module = q_function if isinstance(q_function, torch.nn.Module) else None
+    if module is None and isinstance(getattr(q_function, "__self__", None), torch.nn.Module):
+        module = q_function.__self__  # type: ignore[attr-defined]
+    if module is not None:
+        for tensor in itertools.chain(module.parameters(), module.buffers()):
+            return tensor.device
+    return torch.device("cpu")
+
+
 def run_greedy_episodes(
     q_function: Callable[[torch.Tensor], torch.Tensor],
     config: ArmConfig,
     rngs: list[np.random.Generator],
     episodes: int,
+    *,
+    device: torch.device | str | None = None,
 ) -> np.ndarray:
     """Final rewards (M, episodes) of M greedy policies, member m on goals from ``rngs[m]``.
 
-    ``q_function`` maps observations (M, B, obs_dim) to Q-values (M, B, 3n).
+    ``q_function`` maps observations (M, B, obs_dim) to Q-values (M, B, 3n); the
+    observations are moved to ``device`` (default: the network's, see ``device_of``) and
+    the Q-values, on whatever device, back to the CPU. The rewards are numpy.
     """
+    target = device_of(q_function) if device is None else torch.device(device)
     members = len(rngs)
     arm = PlanarArmBatch(config, batch=members * episodes)
     for m, rng in enumerate(rngs):
@@ -57,10 +78,10 @@ def run_greedy_episodes(
     reward = np.zeros(members * episodes)
     with torch.no_grad():
         for _ in range(config.max_steps):
-            obs = torch.as_tensor(arm.observe(), dtype=torch.float32)
+            obs = torch.as_tensor(arm.observe(), dtype=torch.float32).to(target)
             q = q_function(obs.reshape(members, episodes, -1))
             act = greedy_actions(q, config.n_joints).reshape(members * episodes, -1)
-            reward = arm.step(act.numpy())
+            reward = arm.step(act.cpu().numpy())
     return reward.reshape(members, episodes)
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 from typing import Any
 
 from neuromanip.analysis.merge import prune_member
-from neuromanip.analysis.refit import refit_member
+from neuromanip.analysis.refit import output_error, refit_member
 from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.studies.prune.measure import sample
 from neuromanip.studies.prune.retrain import Build, Workspace
@@ -48,7 +48,12 @@ def merge_builder(ws: Workspace, net: MLPEnsemble, tau: float, sample_seed: int,
         info["eq4_successes_after_reduction"] = eq4_successes
         info["eq4_final_reward_after_reduction"] = eq4_reward
         refit = refit_member(net, 0, result.net, result.segmentation, result.maxima, obs)
-        return refit, info
+        # Keep the refit only where it is closer to the original on the samples (where
+        # Eq. 4 is exact, e.g. τ = 0, the least squares can only add rounding).
+        errors = [output_error(net, candidate, obs) for candidate in (result.net, refit)]
+        info["refit_used"] = bool(errors[1] < errors[0])
+        info["eq4_output_mse"], info["refit_output_mse"] = errors
+        return (refit if info["refit_used"] else result.net), info
 
     return build
 
