@@ -409,3 +409,22 @@ def test_a_study_prunes_the_networks_of_another_training(
     with pytest.raises(UserError, match=r"--trained: .* differs in dqn.seed \(5 there, 6 now\)"):
         PruneStudy(TINY_ARM, other, one_step, tmp_path / "refused", trained=source)
     assert not (tmp_path / "refused").exists()
+
+
+def test_a_training_that_predates_a_knob_is_lent_when_the_knob_keeps_its_default(
+    finished: tuple[Path, dict[str, Any]], tmp_path: Path
+) -> None:
+    """A training written before ``dqn.device`` existed (the field absent from its
+    config.json) still lends its networks: absent means the default."""
+    import shutil
+
+    from neuromanip.studies.reach.training import adoption_problem
+
+    source = tmp_path / "old"
+    shutil.copytree(finished[0] / "train", source)
+    config = json.loads((source / "config.json").read_text())
+    del config["dqn"]["device"]
+    (source / "config.json").write_text(json.dumps(config))
+    assert adoption_problem(source, TINY_ARM, TINY_DQN) is None
+    other = dataclasses.replace(TINY_DQN, seed=6)
+    assert "dqn.seed (5 there, 6 now)" in str(adoption_problem(source, TINY_ARM, other))
