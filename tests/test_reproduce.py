@@ -173,3 +173,23 @@ def test_critical_path_priorities_follow_the_parts_that_wait() -> None:
     assert tail["prune"] == est["prune"] and tail["grasp"] == est["grasp"]
     assert max(tail, key=tail.__getitem__) == "reach"
     assert _critical_path_s(["grasp", "sma"], "quick") == {"grasp": est["grasp"], "sma": est["sma"]}
+
+
+def test_reuse_is_decided_by_the_resolved_configuration(tmp_path: Path) -> None:
+    """A finished part is reused only under the same resolved configuration: nested
+    defaults (here DQNConfig's) are part of the digest, a part's digest covers the parts
+    it needs, and a part.json saved under the old name-and-scale digest is rerun."""
+    from neuromanip.config import config_hash
+    from neuromanip.reproduce import _load_part, part_digest
+
+    assert all(part.configure is not None for part in PARTS.values())
+    reach = PARTS["reach"].configure("smoke")  # type: ignore[misc]
+    assert reach["arms"]["2"]["dqn"]["confirm_pass"] is True
+    assert reach["arms"]["2"]["dqn"]["device"] == "cpu"
+    assert PARTS["prune"].configure("smoke")["prune"]["refit"] is True  # type: ignore[misc]
+    assert part_digest("reach", "smoke") != part_digest("reach", "quick")
+    old = config_hash({"part": "reach", "scale": "smoke"})
+    assert part_digest("reach", "smoke") != old
+    stale = tmp_path / "part.json"
+    stale.write_text(json.dumps({"hash": old, "report": {}}))
+    assert _load_part(stale, part_digest("reach", "smoke")) is None

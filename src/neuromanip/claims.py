@@ -163,6 +163,10 @@ class StudyPart:
     # Rows beyond the fixed-key claims, made from the same results (Fig. 11 ranges,
     # findings, one row per arm...).
     extra_rows: Callable[[dict[str, Any]], Sequence[Row]] | None = None
+    # The part's resolved configuration at a scale (every knob, nested configs resolved):
+    # hashed with the name, the scale and the parts it needs to decide whether a finished
+    # part may be reused, so a changed default reruns it.
+    configure: Callable[[str], Any] | None = None
 
     def rows(self, results: dict[str, Any]) -> list[Row]:
         """The part's ours-vs-paper rows from its study results: the claims, then the

@@ -105,12 +105,26 @@ def _load_part(path: Path, digest: str) -> PartReport | None:
     return PartReport(**report)
 
 
+def part_digest(name: str, scale: str) -> str:
+    """The hash that decides reuse of a finished part: its name, the scale, its resolved
+    configuration (``StudyPart.configure``) and the digests of the parts it needs."""
+    part = PARTS[name]
+    return config_hash(
+        {
+            "part": name,
+            "scale": scale,
+            "config": part.configure(scale) if part.configure is not None else None,
+            "needs": {n: part_digest(n, scale) for n in part.needs},
+        }
+    )
+
+
 def _run_part(
     name: str, out: Path, scale: str, executor: Any, log: Log, progress: Progress
 ) -> PartReport:
     """Reuse the part's saved report when its configuration hash matches, else run it."""
     part_dir = out / name
-    digest = config_hash({"part": name, "scale": scale})
+    digest = part_digest(name, scale)
     report = _load_part(part_dir / "part.json", digest)
     if report is not None:
         log(f"{name}: reused finished part")
@@ -186,7 +200,7 @@ def reproduce(
         merged[f"{report.name}_wall_s"] = report.wall_s
     atomic_write_json(out / "results.json", to_jsonable(merged))
     write_report(out / "report.html", reports, scale=scale, total_wall_s=total)
-    digests = {n: config_hash({"part": n, "scale": scale}) for n in names}
+    digests = {n: part_digest(n, scale) for n in names}
     atomic_write_json(out / PROVENANCE, {**provenance(command, scale), "parts": digests})
     return {"results": merged, "reports": reports}
 

@@ -68,6 +68,11 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale`` (its study config)."""
+    return to_jsonable(config_for(scale))
+
+
 PART = StudyPart(
     name="camera",
     title="SMA hand seen by a 160 × 120 camera — red-marker joint angles, closed loop",
@@ -77,5 +82,6 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
     extra_rows=fig11_rows,
 )

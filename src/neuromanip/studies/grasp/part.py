@@ -38,6 +38,14 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale`` (``GraspStudyConfig``)."""
+    from neuromanip.config import at_scale, to_jsonable
+    from neuromanip.studies.grasp.config import GraspStudyConfig
+
+    return dict(to_jsonable(at_scale(GraspStudyConfig, scale)))
+
+
 PART = StudyPart(
     name="grasp",
     title=TITLE,
@@ -47,6 +55,7 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
 )
 
 """The old name ``reproduce`` still reads (with ``ESTIMATES_S`` and ``NEEDS``)."""

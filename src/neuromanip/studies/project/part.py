@@ -56,6 +56,11 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale`` (its study config)."""
+    return to_jsonable(config_for(scale))
+
+
 PART = StudyPart(
     name="project",
     title=TITLE,
@@ -65,5 +70,6 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
     extra_rows=finding_rows,
 )

@@ -62,6 +62,19 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale``: ``PruneConfig`` and the networks'
+    resolved ``ArmConfig`` and ``DQNConfig``."""
+    networks = networks_at_scale(scale)
+    return to_jsonable(
+        {
+            "prune": config_for(scale),
+            "arm": networks.arm_config(N_JOINTS),
+            "dqn": networks.dqn_config(),
+        }
+    )
+
+
 PART = StudyPart(
     name="prune",
     title=TITLE,
@@ -71,5 +84,6 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
     extra_rows=step_rows,
 )

@@ -123,6 +123,21 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale``: the study config and, per arm, the
+    resolved ``ArmConfig`` and ``DQNConfig`` (so a changed default reruns the part)."""
+    config = config_for(scale)
+    return to_jsonable(
+        {
+            "study": config,
+            "arms": {
+                str(n): {"arm": config.arm_config(n), "dqn": config.dqn_config()}
+                for n in config.joints
+            },
+        }
+    )
+
+
 PART = StudyPart(
     name="reach",
     title=TITLE,
@@ -132,5 +147,6 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
     extra_rows=reach_rows,
 )

@@ -61,6 +61,11 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale`` (its study config)."""
+    return to_jsonable(config_for(scale))
+
+
 PART = StudyPart(
     name="sma",
     title="SMA-wire humanoid hand — PWM control by a generalised network, SVD reduction",
@@ -70,5 +75,6 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=NEEDS,
     runner=run_part,
+    configure=resolved_config,
     extra_rows=fig11_rows,
 )

@@ -34,6 +34,14 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
     )
 
 
+def resolved_config(scale: str) -> dict[str, Any]:
+    """Every knob the part runs with at ``scale`` (``TeleStudyConfig``)."""
+    from neuromanip.config import at_scale, to_jsonable
+    from neuromanip.studies.tele.config import TeleStudyConfig
+
+    return dict(to_jsonable(at_scale(TeleStudyConfig, scale)))
+
+
 PART = StudyPart(
     name="tele",
     title="SMA hand telemanipulation — slave server over TCP, DH model, camera feedback",
@@ -43,4 +51,5 @@ PART = StudyPart(
     estimates_s=ESTIMATES_S,
     needs=(),
     runner=run_part,
+    configure=resolved_config,
 )
