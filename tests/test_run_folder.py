@@ -99,3 +99,30 @@ def test_finite_and_differing_fields() -> None:
         "b.c",
         "d",
     ]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Inner:
+    a: int = 1
+    b: float = 2.0
+
+
+@dataclasses.dataclass(frozen=True)
+class _Outer:
+    inner: _Inner = dataclasses.field(default_factory=_Inner)
+    name: str = "x"
+
+
+def test_a_knob_added_since_is_no_difference_while_it_keeps_its_default(tmp_path: Path) -> None:
+    """A run folder written before ``inner.b`` existed resumes under a config that keeps
+    ``b`` at its default, and is refused, naming the field, under one that changes it."""
+    RunFolder(tmp_path / "run", _Outer())
+    config_file = tmp_path / "run" / "config.json"
+    saved = json.loads(config_file.read_text())
+    del saved["inner"]["b"]
+    config_file.write_text(json.dumps(saved))
+    assert RunFolder(tmp_path / "run", _Outer(), resume=True).resumed
+    with pytest.raises(UserError, match=r"differs in inner\.b \('absent' there, 3\.0 now\)"):
+        RunFolder(tmp_path / "run", _Outer(inner=_Inner(b=3.0)), resume=True)
+    with pytest.raises(UserError, match=r"differs in inner\.a \(1 there, 5 now\)"):
+        RunFolder(tmp_path / "run", _Outer(inner=_Inner(a=5)), resume=True)

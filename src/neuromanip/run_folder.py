@@ -16,6 +16,7 @@ resumes at its first unfinished phase; ``metrics.jsonl`` takes one record a line
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -57,6 +58,28 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
     return {prefix[:-1]: value}
 
 
+_NO_DEFAULT = object()
+
+
+def _defaults_of(config: Any) -> Any:
+    """The default of every dataclass field inside ``config`` (JSON form), nested like
+    ``to_jsonable(config)``; fields without a default are left out."""
+    if dataclasses.is_dataclass(config) and not isinstance(config, type):
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(config):
+            value = getattr(config, f.name)
+            if dataclasses.is_dataclass(value) and not isinstance(value, type):
+                out[f.name] = _defaults_of(value)
+            elif f.default is not dataclasses.MISSING:
+                out[f.name] = to_jsonable(f.default)
+            elif f.default_factory is not dataclasses.MISSING:
+                out[f.name] = to_jsonable(f.default_factory())
+        return out
+    if isinstance(config, Mapping):
+        return {str(k): _defaults_of(v) for k, v in config.items()}
+    return None
+
+
 def differing_fields(saved: Any, wanted: Any) -> list[str]:
     """The dotted names of the fields whose values differ between two JSON configs."""
     a, b = _flatten(saved), _flatten(wanted)
@@ -90,6 +113,7 @@ class RunFolder:
         self.config_json: dict[str, Any] = json.loads(
             json.dumps(to_jsonable(config), sort_keys=True)
         )
+        self._defaults = _flatten(json.loads(json.dumps(_defaults_of(config))))
         self.resumed = self._claim(resume=resume, force=force, config_name=config_name)
 
     def _claim(self, *, resume: bool, force: bool, config_name: str) -> bool:
@@ -112,7 +136,7 @@ class RunFolder:
                 saved = json.loads(config_file.read_text())
             except (OSError, json.JSONDecodeError) as exc:
                 raise UserError(f"--out: {str(config_file)!r} is unreadable ({exc})") from None
-            names = differing_fields(saved, self.config_json)
+            names = self._differences(saved)
             if names:
                 raise UserError(
                     f"--resume: the {self.what} in {str(folder)!r} differs in "
@@ -123,6 +147,17 @@ class RunFolder:
         folder.mkdir(parents=True, exist_ok=True)
         atomic_write_json(config_file, self.config_json)
         return False
+
+    def _differences(self, saved: Any) -> list[str]:
+        """The differing fields, less those the saved config predates while this run
+        keeps them at their default (a knob added since is no difference)."""
+        there = _flatten(saved)
+        now = _flatten(self.config_json)
+        return [
+            n
+            for n in differing_fields(saved, self.config_json)
+            if n in there or n not in now or self._defaults.get(n, _NO_DEFAULT) != now[n]
+        ]
 
     def _clear(self) -> None:
         """Remove what a previous run wrote (only inside a folder that holds a run)."""
