@@ -80,6 +80,20 @@ def _defaults_of(config: Any) -> Any:
     return None
 
 
+def config_differences(saved: Any, config: Any) -> list[str]:
+    """The fields in which a saved config (JSON) differs from ``config`` (dataclasses,
+    or mappings of them), less those the saved one predates while ``config`` keeps them
+    at their default: a knob added since is no difference."""
+    wanted = json.loads(json.dumps(to_jsonable(config), sort_keys=True))
+    defaults = _flatten(json.loads(json.dumps(_defaults_of(config))))
+    there, now = _flatten(saved), _flatten(wanted)
+    return [
+        n
+        for n in differing_fields(saved, wanted)
+        if n in there or n not in now or defaults.get(n, _NO_DEFAULT) != now[n]
+    ]
+
+
 def differing_fields(saved: Any, wanted: Any) -> list[str]:
     """The dotted names of the fields whose values differ between two JSON configs."""
     a, b = _flatten(saved), _flatten(wanted)
@@ -113,7 +127,7 @@ class RunFolder:
         self.config_json: dict[str, Any] = json.loads(
             json.dumps(to_jsonable(config), sort_keys=True)
         )
-        self._defaults = _flatten(json.loads(json.dumps(_defaults_of(config))))
+        self._config = config
         self.resumed = self._claim(resume=resume, force=force, config_name=config_name)
 
     def _claim(self, *, resume: bool, force: bool, config_name: str) -> bool:
@@ -136,7 +150,7 @@ class RunFolder:
                 saved = json.loads(config_file.read_text())
             except (OSError, json.JSONDecodeError) as exc:
                 raise UserError(f"--out: {str(config_file)!r} is unreadable ({exc})") from None
-            names = self._differences(saved)
+            names = config_differences(saved, self._config)
             if names:
                 raise UserError(
                     f"--resume: the {self.what} in {str(folder)!r} differs in "
@@ -147,17 +161,6 @@ class RunFolder:
         folder.mkdir(parents=True, exist_ok=True)
         atomic_write_json(config_file, self.config_json)
         return False
-
-    def _differences(self, saved: Any) -> list[str]:
-        """The differing fields, less those the saved config predates while this run
-        keeps them at their default (a knob added since is no difference)."""
-        there = _flatten(saved)
-        now = _flatten(self.config_json)
-        return [
-            n
-            for n in differing_fields(saved, self.config_json)
-            if n in there or n not in now or self._defaults.get(n, _NO_DEFAULT) != now[n]
-        ]
 
     def _clear(self) -> None:
         """Remove what a previous run wrote (only inside a folder that holds a run)."""

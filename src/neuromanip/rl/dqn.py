@@ -262,18 +262,22 @@ class EnsembleDQN:
         rngs = validation_rngs(self.seeds, stream, index)
         return run_greedy_episodes(self.online, self.arm_config, rngs, episodes, device=self.device)
 
+    def successes(self, stream: int, index: int) -> np.ndarray:
+        """Successes per network (final reward ≥ r̄) on 300 greedy episodes of goals
+        ``stream``/``index``."""
+        rewards = self.final_rewards(stream=stream, index=index)
+        return (rewards >= self.arm_config.success_reward).sum(axis=1)
+
     def validate(self) -> np.ndarray:
         """The paper's validation test on 300 fresh episodes: successes per network."""
-        rewards = self.final_rewards(stream=1, index=self.validations)
         self.validations += 1
-        return (rewards >= self.arm_config.success_reward).sum(axis=1)
+        return self.successes(stream=1, index=self.validations - 1)
 
     def confirm(self) -> np.ndarray:
         """The confirmation test: the paper's test on 300 goals never used before (stream
         4, a new index each time): successes per network."""
-        rewards = self.final_rewards(stream=CONFIRM_STREAM, index=self.confirmations)
         self.confirmations += 1
-        return (rewards >= self.arm_config.success_reward).sum(axis=1)
+        return self.successes(stream=CONFIRM_STREAM, index=self.confirmations - 1)
 
     def act_greedy(self, obs: torch.Tensor) -> torch.Tensor:
         """Greedy actions (M, B, n) on the CPU for observations (M, B, obs_dim) on any

@@ -22,11 +22,16 @@ def total_neurons(widths: tuple[int, ...] | list[int]) -> int:
     return int(sum(int(w) for w in widths))
 
 
+def _final_rewards(arm: ArmConfig, net: MLPEnsemble, entropy: list[int]) -> np.ndarray:
+    """Greedy final rewards of a one-member network on 300 goals drawn from ``entropy``."""
+    rng = np.random.default_rng(entropy)
+    return run_greedy_episodes(net, arm, [rng], VALIDATION_EPISODES)[0]
+
+
 def evaluate(arm: ArmConfig, dqn: DQNConfig, net: MLPEnsemble, m: int) -> tuple[int, float]:
     """Validation test of a one-member network on network m's fixed 300 goals (goal
     stream 3, unused by training): (successes, mean final reward)."""
-    rng = np.random.default_rng([dqn.member_seed(m), EVAL_STREAM, 0])
-    rewards = run_greedy_episodes(net, arm, [rng], VALIDATION_EPISODES)
+    rewards = _final_rewards(arm, net, [dqn.member_seed(m), EVAL_STREAM, 0])
     return int((rewards >= arm.success_reward).sum()), float(rewards.mean())
 
 
@@ -34,8 +39,7 @@ def confirm(arm: ArmConfig, net: MLPEnsemble, seed: int) -> int:
     """Successes of a one-member network on 300 goals never used before: the confirmation
     test's stream (``rl.dqn.CONFIRM_STREAM``) under ``seed`` (a job's own retraining seed)
     at an index no training reaches."""
-    rng = np.random.default_rng([seed, CONFIRM_STREAM, UNTRAINED_CONFIRM_INDEX])
-    rewards = run_greedy_episodes(net, arm, [rng], VALIDATION_EPISODES)
+    rewards = _final_rewards(arm, net, [seed, CONFIRM_STREAM, UNTRAINED_CONFIRM_INDEX])
     return int((rewards >= arm.success_reward).sum())
 
 

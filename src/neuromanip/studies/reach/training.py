@@ -31,11 +31,10 @@ import numpy as np
 import torch
 
 from neuromanip.errors import UserError
-from neuromanip.rl.config_json import config_from_json
 from neuromanip.rl.dqn import DQNConfig, EnsembleDQN
 from neuromanip.rl.policy import save_policy
 from neuromanip.rl.validation import VALIDATION_EPISODES, required_successes
-from neuromanip.run_folder import RunFolder, describe_fields, differing_fields
+from neuromanip.run_folder import RunFolder, config_differences, describe_fields
 from neuromanip.runs import (
     load_checkpoint,
     read_jsonl,
@@ -322,19 +321,6 @@ def episodes_to_pass(results: dict[str, Any]) -> list[int | None]:
     return list(results[key])
 
 
-def _with_defaults(saved: Any, source: Path) -> Any:
-    """A saved {"arm", "dqn"} config with the fields it predates at their defaults (a
-    knob added since leaves an older training comparable when it keeps its default)."""
-    if not isinstance(saved, dict):
-        return saved
-    try:
-        arm = config_from_json(ArmConfig, saved.get("arm"), source=str(source))
-        dqn = config_from_json(DQNConfig, saved.get("dqn"), source=str(source))
-    except UserError:
-        return saved  # compared as it is: the difference names the odd field
-    return json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
-
-
 def adoption_problem(source: Path, arm: ArmConfig, dqn: DQNConfig) -> str | None:
     """Why ``source`` cannot lend its networks to a run of (arm, dqn), in one line (None:
     it can: a finished ``ReachTraining`` of exactly that configuration)."""
@@ -345,8 +331,7 @@ def adoption_problem(source: Path, arm: ArmConfig, dqn: DQNConfig) -> str | None
     except (OSError, json.JSONDecodeError):
         return f"{str(source)!r} has no readable config.json"
     wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
-    saved = _with_defaults(saved, source)
-    differ = differing_fields(saved, wanted)
+    differ = config_differences(saved, {"arm": arm, "dqn": dqn})
     if differ:
         return (
             f"the training in {str(source)!r} differs in {describe_fields(differ, saved, wanted)}"
