@@ -262,11 +262,13 @@ def step_breakdown(reps: int) -> dict[str, float]:
     action = np.full(8, 0.3)
     obs = np.empty(16, dtype=np.float32)
 
+    fused = env._fused
+
     def call(n_sub: int) -> None:
         ambient, segment_of_step, segment_refs = env._tables
         control_step(
             action,
-            env._drive,
+            fused.drive,
             env._step,
             ambient,
             segment_of_step,
@@ -277,13 +279,13 @@ def step_breakdown(reps: int) -> dict[str, float]:
             hand.velocity_rad_s,
             hand.tension_n,
             hand.time_s,
-            env._joints,
-            env._pairs,
-            env._constants,
+            fused.joints,
+            fused.pairs,
+            fused.constants,
             0.0,
             PERIOD_S,
             False,
-            env._out,
+            fused.out,
             obs,
         )
 

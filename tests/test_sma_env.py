@@ -90,7 +90,7 @@ def test_reward_known_answers() -> None:
     assert info["abs_error_deg"] == pytest.approx(math.degrees(error), abs=1e-12)
     # out-of-range duties are clipped, NaN is refused
     env.step(np.array([2.0] * 4 + [-1.0] * 4, np.float32))
-    np.testing.assert_array_equal(env._drive[0, 0], [1.0] * 4 + [0.0] * 4)
+    np.testing.assert_array_equal(env._fused.drive[0, 0], [1.0] * 4 + [0.0] * 4)
     with pytest.raises(ValueError, match="NaN"):
         env.step(np.full(8, np.nan, np.float32))
 

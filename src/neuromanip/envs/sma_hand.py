@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from neuromanip.envs.render import check_render_mode, render_metadata
 from neuromanip.envs.sma_hand_config import SMAHandEnvConfig, env_config
-from neuromanip.envs.sma_hand_kernels import control_step, pack_constants
+from neuromanip.envs.sma_hand_kernels import FusedHand
 from neuromanip.envs.sma_hand_protocol import Episode, draw_episode
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.geometry import SceneConfig, passive_pose_rad
@@ -131,14 +131,9 @@ class SMAHandEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(0.0, 1.0, (n,), dtype=np.float32)
         self.observation_space = observation_space(self.limits_rad, cfg.observe_duty)
         self._dim = int(self.observation_space.shape[0])
-        self._n_sub = cfg.physics_steps
         self._low = self.observation_space.low[:n].astype(np.float64)
         self._high = self.observation_space.high[:n].astype(np.float64)
-        joints, pairs, tendon = hand.kernel_constants()
-        self._joints, self._pairs = joints, pairs
-        self._constants = pack_constants(tendon, hand.wires.constants)
-        self._drive = np.zeros((2, 1, n))  # duty, ambient per wire
-        self._out = np.zeros((3, 1))  # reward, error (rad), drive (duty s)
+        self._fused = FusedHand(hand, cfg)
         self._episode: Episode | None = None
         self._k = self._ticks = 0
         self._step = np.zeros(1, dtype=np.int64)  # the kernel's copy of _k
@@ -204,7 +199,7 @@ class SMAHandEnv(gym.Env[np.ndarray, np.ndarray]):
         # the kernel's per-hand tables, as views: (1, ticks), (1, segments, n)
         self._tables = (ep.ambient_c[None, :], ep.segment_of_step, ep.segment_reference_rad[None])
         self.hand.reset(ambient_c=float(ep.ambient_c[0]))
-        self._drive[0] = 0.0
+        self._fused.drive[0] = 0.0
         n = self.n_actuators
         obs = np.zeros(self._dim, dtype=np.float32)
         angles = self.hand.angle_rad[:, :n]
@@ -234,31 +229,10 @@ class SMAHandEnv(gym.Env[np.ndarray, np.ndarray]):
         act = as_actions(action)
         if act.size != self.n_actuators:
             raise ValueError(f"action {action!r} is not in {self.action_space}")
-        hand, cfg, out = self.hand, self.config, self._out
+        out = self._fused.out
         obs = np.empty(self._dim, dtype=np.float32)
         ambient, segment_of_step, segment_refs = self._tables
-        done = control_step(
-            act,
-            self._drive,
-            self._step,
-            ambient,
-            segment_of_step,
-            segment_refs,
-            self._n_sub,
-            hand.wires.state,
-            hand.angle_rad,
-            hand.velocity_rad_s,
-            hand.tension_n,
-            hand.time_s,
-            self._joints,
-            self._pairs,
-            self._constants,
-            cfg.energy_weight,
-            cfg.control_period_s,
-            cfg.observe_duty,
-            out,
-            obs,
-        )
+        done = self._fused.step(act, self._step, ambient, segment_of_step, segment_refs, obs)
         if not done:
             raise ValueError(f"action {action!r} is not in {self.action_space} (NaN)")
         self._k = k = k + 1
@@ -272,7 +246,7 @@ class SMAHandEnv(gym.Env[np.ndarray, np.ndarray]):
         truncated = k >= self._ticks
         if truncated:
             info["mean_abs_error_deg"] = self._error_sum / k / DEG
-            info["energy_j"] = float(hand.wires.energy_j.sum())
+            info["energy_j"] = float(self.hand.wires.energy_j.sum())
             info["duty_s"] = self._drive_s
         return obs, float(out[0, 0]), False, truncated, info
 

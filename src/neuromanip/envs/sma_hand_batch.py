@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 from neuromanip.envs.render import check_render_mode, render_metadata
 from neuromanip.envs.sma_hand import DEG, as_actions, observation_space, render_camera
 from neuromanip.envs.sma_hand_config import env_config
-from neuromanip.envs.sma_hand_kernels import control_step, pack_constants
+from neuromanip.envs.sma_hand_kernels import FusedHand
 from neuromanip.envs.sma_hand_protocol import draw_episode
 from neuromanip.envs.vector_seeding import SubEnvSeeds
 from neuromanip.errors import UserError
@@ -111,12 +111,7 @@ class SMAHandVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray
         self.action_space = batch_space(self.single_action_space, n_env)
         self.observation_space = batch_space(self.single_observation_space, n_env)
         self._dim = int(self.single_observation_space.shape[0])
-        self._n_sub = cfg.physics_steps
-        joints, pairs, tendon = hand.kernel_constants()
-        self._joints, self._pairs = joints, pairs
-        self._constants = pack_constants(tendon, hand.wires.constants)
-        self._drive = np.zeros((2, n_env, n))
-        self._out = np.zeros((3, n_env))
+        self._fused = FusedHand(hand, cfg)
         self._rows = np.arange(n_env)
         self._init_seeds(n_env)
         self._k = np.zeros(n_env, dtype=np.int64)
@@ -147,7 +142,7 @@ class SMAHandVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray
         self._k[mask] = 0
         self._error_sum[mask] = 0.0
         self._drive_s[mask] = 0.0
-        self._drive[0][mask] = 0.0
+        self._fused.drive[0][mask] = 0.0
         self.hand.reset(ambient_c=self._ambient[:, 0], mask=mask)
 
     def _references(self, k: NDArray[np.int64]) -> FloatArray:
@@ -161,7 +156,7 @@ class SMAHandVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray
         obs[:, :n] = self.hand.angle_rad[:, :n]
         obs[:, n : 2 * n] = self._references(self._k)
         if self.config.observe_duty:
-            obs[:, 2 * n :] = self._drive[0]
+            obs[:, 2 * n :] = self._fused.drive[0]
         return obs
 
     # ------------------------------------------------------------------ gymnasium API
@@ -219,30 +214,11 @@ class SMAHandVectorEnv(SubEnvSeeds, VectorEnv[np.ndarray, np.ndarray, np.ndarray
                 f"SMAHand vector env: sub-envs {np.flatnonzero(ended).tolist()} ended; reset "
                 "them with reset(options={'reset_mask': mask}) (autoreset is disabled)"
             )
-        hand, cfg, out = self.hand, self.config, self._out
+        out = self._fused.out
         ambient = self._ambient[self._rows, np.minimum(self._k, self._ticks - 1)]
         obs = np.empty((n_env, self._dim), dtype=np.float32)
-        done = control_step(
-            act,
-            self._drive,
-            self._k,
-            self._ambient,
-            self._segment_of_step,
-            self._segment_refs,
-            self._n_sub,
-            hand.wires.state,
-            hand.angle_rad,
-            hand.velocity_rad_s,
-            hand.tension_n,
-            hand.time_s,
-            self._joints,
-            self._pairs,
-            self._constants,
-            cfg.energy_weight,
-            cfg.control_period_s,
-            cfg.observe_duty,
-            out,
-            obs.reshape(-1),
+        done = self._fused.step(
+            act, self._k, self._ambient, self._segment_of_step, self._segment_refs, obs.reshape(-1)
         )
         if not done:
             raise ValueError(f"actions {actions!r} are not in {self.action_space} (NaN)")

@@ -13,7 +13,7 @@ the step's breakdown).
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -21,6 +21,10 @@ from numpy.typing import NDArray
 from neuromanip.sim.jit import njit
 from neuromanip.sim.sma.hand_kernels import TendonConstants, advance_kernel, valid_drive
 from neuromanip.sim.sma.wire_kernels import WireConstants
+
+if TYPE_CHECKING:
+    from neuromanip.envs.sma_hand_config import SMAHandEnvConfig
+    from neuromanip.sim.sma.hand import SMAHand
 
 FloatArray = NDArray[np.float64]
 
@@ -154,3 +158,53 @@ def control_step(
         out[2, b] = pulse * period_s
         out[0, b] = -out[1, b] - energy_weight * out[2, b]
     return True
+
+
+class FusedHand:
+    """What ``control_step`` needs besides the episode's tables, for ``hand`` (its batch
+    of hands) under ``config``: the packed constants, the drive and output buffers, and
+    the one call that both SMAHand envs make (single and vector)."""
+
+    def __init__(self, hand: SMAHand, config: SMAHandEnvConfig) -> None:
+        self.hand, self.config = hand, config
+        self.n_sub = config.physics_steps
+        self.joints, self.pairs, tendon = hand.kernel_constants()
+        self.constants = pack_constants(tendon, hand.wires.constants)
+        self.drive = np.zeros((2, hand.batch, hand.n_actuators))  # duty, ambient per wire
+        self.out = np.zeros((3, hand.batch))  # reward, error (rad), drive (duty s) per hand
+
+    def step(
+        self,
+        action: NDArray[np.floating[Any]],
+        step: NDArray[np.int64],
+        ambient_c: FloatArray,
+        segment_of_step: NDArray[np.int64],
+        segment_reference_rad: FloatArray,
+        obs: NDArray[np.float32],
+    ) -> bool:
+        """One control period of every hand (``control_step``); False for a NaN action."""
+        hand, cfg = self.hand, self.config
+        return bool(
+            control_step(
+                action,
+                self.drive,
+                step,
+                ambient_c,
+                segment_of_step,
+                segment_reference_rad,
+                self.n_sub,
+                hand.wires.state,
+                hand.angle_rad,
+                hand.velocity_rad_s,
+                hand.tension_n,
+                hand.time_s,
+                self.joints,
+                self.pairs,
+                self.constants,
+                cfg.energy_weight,
+                cfg.control_period_s,
+                cfg.observe_duty,
+                self.out,
+                obs,
+            )
+        )
