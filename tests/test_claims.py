@@ -48,3 +48,18 @@ def test_range_row_meets_only_inside_the_papers_range() -> None:
     assert (inside.paper, inside.ours, inside.verdict) == ("47…52", "49.6…50.4", "meets")
     assert range_row("desired 50", paper, 46.9, 50.0).verdict == "misses"
     assert range_row("desired 15", None, 14.0, 16.0).paper == "—"
+
+
+def test_a_claim_measured_over_seeds_is_marked_on_its_mean_with_its_interval() -> None:
+    claim = Claim("rate", "q", "0.975", 0.975, "near", tol=0.025)
+    seeds = {
+        "rate": 0.99,  # the first seed alone meets the paper
+        "rate_mean": 0.90,
+        "rate_ci95_low": 0.85,
+        "rate_ci95_high": 0.95,
+        "rate_seeds": 5,
+    }
+    (row,) = rows(seeds, [claim])
+    assert (row.ours, row.verdict) == ("0.900 [0.850, 0.950] (5 seeds)", "misses")
+    (one,) = rows({**seeds, "rate_seeds": 1}, [claim])
+    assert (one.ours, one.verdict) == ("0.990", "meets")

@@ -109,12 +109,36 @@ def verdict(ours: float | None, claim: Claim) -> Verdict:
     return "beats" if better else "misses"
 
 
+#: Suffixes of a claim's seed statistics in results.json (``<key>_mean`` and so on).
+SEED_STATS = ("mean", "ci95_low", "ci95_high", "seeds")
+
+
+def seed_summary(results: dict[str, Any], key: str) -> tuple[float, float, float, int] | None:
+    """``(mean, ci95_low, ci95_high, seeds)`` of ``key`` over seeds where the study
+    measured it over more than one seed (``<key>_mean`` ... ``<key>_seeds``), else None."""
+    values = [number(results, f"{key}_{stat}") for stat in SEED_STATS]
+    if any(v is None for v in values) or (values[3] or 0) < 2:
+        return None
+    mean, lo, hi, seeds = values
+    assert mean is not None and lo is not None and hi is not None and seeds is not None
+    return mean, lo, hi, int(seeds)
+
+
 def rows(results: dict[str, Any], claims: Sequence[Claim]) -> list[Row]:
-    """The table rows of the claims, ours formatted with each claim's ``fmt``."""
+    """The table rows of the claims, ours formatted with each claim's ``fmt``. Where the
+    study measured a claim over several seeds, ours is the mean over them, marked, with
+    its 95 % interval and the number of seeds beside it."""
     out = []
     for claim in claims:
         ours = number(results, claim.key)
         text = "not measured" if ours is None else claim.fmt.format(ours)
+        over_seeds = seed_summary(results, claim.key)
+        if over_seeds is not None:
+            ours, lo, hi, seeds = over_seeds
+            text = (
+                f"{claim.fmt.format(ours)} [{claim.fmt.format(lo)}, {claim.fmt.format(hi)}]"
+                f" ({seeds} seeds)"
+            )
         out.append(Row(claim.quantity, claim.paper, text, verdict(ours, claim)))
     return out
 

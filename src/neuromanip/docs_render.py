@@ -143,9 +143,22 @@ def _grid_table(title: str, items: list[tuple[str, dict[str, Any]]]) -> list[str
     return lines
 
 
+def _nested_grids(key: str, value: Any) -> list[tuple[str, list[tuple[str, dict[str, Any]]]]]:
+    """The per-record tables inside a grid's records (``designs.refit.networks``: one line
+    per network), titled ``<key> <record>: <field>``."""
+    records = value.items() if isinstance(value, dict) else enumerate(value)
+    out = []
+    for name, record in records:
+        for field, inner in record.items():
+            if not _is_cell(inner) and (grid := _grid(inner)) is not None:
+                out.append((f"{key} {name}: {field}", grid))
+    return out
+
+
 def bench_block(bench_dir: Path, name: str) -> str:
     """A benchmark's numbers and its command: a table per list or dict of flat records
-    (``rows``, ``designs``: one line each), every other scalar as quantity and value."""
+    (``rows``, ``designs``: one line each) and per list of records inside them (a design's
+    ``networks``), every other scalar as quantity and value."""
     path = bench_dir / f"{name}.json"
     data = json.loads(path.read_text())
     if data.get("command"):
@@ -158,6 +171,8 @@ def bench_block(bench_dir: Path, name: str) -> str:
     grids = {k: g for k, v in data.items() if k != "command" and (g := _grid(v)) is not None}
     for key, items in grids.items():
         lines += _grid_table(key, items)
+        for title, inner in _nested_grids(key, data[key]):
+            lines += _grid_table(title, inner)
     rest = {k: v for k, v in data.items() if k != "command" and k not in grids}
     lines += ["", "| quantity | value |", "|---|---|"]
     for key, value in _scalar_rows(rest):
