@@ -13,6 +13,10 @@ triplets), final reward >= 0.9, a pass at >= 279 successes (``passes``).
 
 * ours: ``EnsembleDQN`` through ``ReachTraining`` (one network, ``DQNConfig``'s defaults:
   32 arms, validated every 2 rounds = 3,840 env steps), until it passes.
+* ours, batched PPO (``--learner ppo``, beyond the paper): ``EnsemblePPO`` through the
+  same ``ReachTraining`` (one network, ``PPOConfig``'s defaults: one episode on each of
+  its arms per round, validated every round), until it passes; ``--no-ours-ppo`` leaves
+  it out.
 * PPO (the main peer): ``MultiDiscrete`` actions natively, on
   ``gymnasium.make("neuromanip/ReachPlanar-v0", n_joints=n)``, 16 envs (``make_vec_env``),
   the paper's network as policy and as value network (separate), n_steps 256 and batch
@@ -55,6 +59,7 @@ import torch
 import neuromanip  # noqa: F401  (registers the env ids)
 from neuromanip.envs import FlattenReachActions
 from neuromanip.rl.dqn import CONFIRM_STREAM, DQNConfig, validation_rngs
+from neuromanip.rl.ppo_config import PPOConfig
 from neuromanip.rl.validation import VALIDATION_EPISODES, passes, run_greedy_episodes
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.planar_arm import ArmConfig
@@ -72,19 +77,26 @@ def successes(q_function: QFunction, arm: ArmConfig, seed: int, index: int, stre
     return int((rewards[0] >= arm.success_reward).sum())
 
 
-def run_ours(arm: ArmConfig, width: int, seed: int) -> dict[str, Any]:
-    """Train our DQN (one network) to validation; its steps and wall time to the pass."""
+def run_ours(
+    arm: ArmConfig, width: int, seed: int, learner: str = "dqn", sets: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Train our DQN (or batched PPO, ``learner="ppo"``; ``sets``: its knobs) with one
+    network to a confirmed pass; its steps and wall time to the pass."""
     with tempfile.TemporaryDirectory() as tmp:
-        dqn = DQNConfig(width=width, seed=seed, networks=1)
+        fields = {"width": width, "seed": seed, "networks": 1, **(sets or {})}
+        dqn = PPOConfig(**fields) if learner == "ppo" else DQNConfig(**fields)
         training = ReachTraining(
             arm, dqn, Path(tmp) / "run", checkpoint_every_s=1e9, transfer_episodes=0
         )
+        cpu_start = time.process_time()
         results = training.run()
+        cpu_s = time.process_time() - cpu_start
         validations = training.agent.validations
     return {
         "passed": bool(results["passed"][0]),
         "env_steps": int(results["env_steps"]),
         "wall_s": float(results["wall_s"]),
+        "cpu_s": cpu_s,
         "env_steps_per_s": results["env_steps"] / results["wall_s"],
         "successes": results["successes_at_confirmation"][0],
         "confirmation_successes": results["confirmation_successes"][0],
@@ -137,6 +149,7 @@ def train_until_pass(
         "seen": -1,
     }
     start = time.perf_counter()
+    cpu_start = time.process_time()
 
     def validate(num_timesteps: int, updates: int) -> None:
         if updates == state["seen"] or state["passed_at"] is not None:
@@ -155,6 +168,7 @@ def train_until_pass(
         state["curve"].append([round(elapsed, 3), num_timesteps, k, confirmation])
         if confirmation is not None and passes(confirmation):
             state["passed_at"] = (elapsed, num_timesteps, k, confirmation)
+            state["cpu_s"] = time.process_time() - cpu_start
             state["stop"] = True
 
     class Validate(BaseCallback):
@@ -178,6 +192,7 @@ def train_until_pass(
         "passed": passed is not None,
         "env_steps": passed[1] if passed else int(model.num_timesteps),
         "wall_s": passed[0] if passed else total_s,
+        "cpu_s": state.get("cpu_s", time.process_time() - cpu_start),
         "env_steps_per_s": model.num_timesteps / total_s,
         "successes": passed[2] if passed else best,
         "confirmation_successes": passed[3] if passed else None,
@@ -285,13 +300,17 @@ def train_until_pass_every(
 
 
 def ratios(ours: dict[str, Any], peer: dict[str, Any]) -> dict[str, Any]:
-    """Peer / ours in wall time and env steps to the pass (lower bounds when the peer
-    did not pass)."""
-    return {
+    """Peer / ours in wall time, process CPU time and env steps to the pass (lower bounds
+    when the peer did not pass). The CPU-time ratio is the one a busy machine disturbs
+    least: both learners run in this one process with one torch thread."""
+    out = {
         "wall_time_ratio": peer["wall_s"] / ours["wall_s"],
         "env_steps_ratio": peer["env_steps"] / ours["env_steps"],
         "lower_bound": not peer["passed"],
     }
+    if "cpu_s" in peer and "cpu_s" in ours:
+        out["cpu_time_ratio"] = peer["cpu_s"] / ours["cpu_s"]
+    return out
 
 
 def machine() -> dict[str, Any]:
@@ -325,6 +344,9 @@ def main() -> None:
     parser.add_argument("--ppo-batch-size", type=int, default=256)
     parser.add_argument("--ppo-learning-rate", type=float, default=3e-4)
     parser.add_argument("--ppo-only", action="store_true", help="tuning runs: PPO alone")
+    parser.add_argument(
+        "--no-ours-ppo", action="store_true", help="leave our batched PPO learner out"
+    )
     parser.add_argument("--dqn-wall-s", type=float, default=0.0, help="0: leave SB3 DQN out")
     parser.add_argument(
         "--out", type=Path, default=Path("benchmarks/results/reach_vs_sb3_ppo.json")
@@ -341,11 +363,16 @@ def main() -> None:
     if not args.ppo_only:
         rows["ours_ensemble_dqn"] = ours = run_ours(arm, args.width, args.seed)
         print(f"ours: passed={ours['passed']} {ours['env_steps']} steps {ours['wall_s']:.1f} s")
+        if not args.no_ours_ppo:
+            rows["ours_batched_ppo"] = ours_ppo = run_ours(arm, args.width, args.seed, "ppo")
+            print(f"ours ppo: passed={ours_ppo['passed']} {ours_ppo['wall_s']:.1f} s")
     rows["sb3_ppo"] = ppo = run_ppo(args, arm)
     print(f"ppo: passed={ppo['passed']} {ppo['env_steps']} steps {ppo['wall_s']:.1f} s")
     result: dict[str, Any] = {}
     if not args.ppo_only:
         result["ppo_vs_ours"] = ratios(ours, ppo)
+        if not args.no_ours_ppo:
+            result["ppo_vs_ours_batched_ppo"] = ratios(rows["ours_batched_ppo"], ppo)
     if args.dqn_wall_s > 0:
         rows["sb3_dqn"] = run_dqn(args, arm)
         if not args.ppo_only:
@@ -371,6 +398,10 @@ def main() -> None:
             f"PPO / ours to the pass: wall time {bound}{ppo_ratio['wall_time_ratio']:.2f}x, "
             f"env steps {bound}{ppo_ratio['env_steps_ratio']:.2f}x"
         )
+    if "ppo_vs_ours_batched_ppo" in result:
+        mine = result["ppo_vs_ours_batched_ppo"]
+        bound = ">= " if mine["lower_bound"] else ""
+        print(f"SB3 PPO / our batched PPO: wall time {bound}{mine['wall_time_ratio']:.2f}x")
     atomic_write_json(
         args.out,
         {

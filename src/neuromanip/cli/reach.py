@@ -6,6 +6,7 @@ here; the studies (torch, SciPy, matplotlib) are imported when a command runs.
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable
 from pathlib import Path
 from typing import Annotated, Any
@@ -17,6 +18,7 @@ from neuromanip.cli.reach_project import register as register_project
 from neuromanip.cli.reach_prune import register as register_prune
 from neuromanip.config import at_scale, doc_of
 from neuromanip.rl.config import DQNConfig
+from neuromanip.rl.ppo_config import PPOConfig
 from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.reach.config import ReachStudyConfig
 
@@ -50,30 +52,45 @@ def _progress_callback(console_progress: Any, task: Any) -> Callable[[Any], None
     return update
 
 
+class LearnerChoice(enum.StrEnum):
+    """The learners of ``reach train``."""
+
+    dqn = "dqn"
+    ppo = "ppo"
+
+
+LEARNER_HELP = (
+    "dqn: the paper's DQN (DQNConfig); ppo: batched PPO over many arms per network, the "
+    "paper's network as actor (PPOConfig, beyond the paper); --set reaches either's knobs"
+)
+
+
 def train_configs(
-    scale: ScaleChoice | None, joints: int, given: dict[str, Any]
-) -> tuple[ArmConfig, DQNConfig, int]:
-    """The arm, DQN configuration and transfer episodes of ``reach train``: the scale's
-    (or the defaults) with the options ``given`` (None: not given)."""
+    scale: ScaleChoice | None,
+    joints: int,
+    given: dict[str, Any],
+    learner: LearnerChoice = LearnerChoice.dqn,
+) -> tuple[ArmConfig, DQNConfig | PPOConfig, int]:
+    """The arm, learner configuration and transfer episodes of ``reach train``: the
+    scale's (or the defaults) with the options ``given`` (None: not given). The scale's
+    DQN overrides apply to the DQN only."""
     base = at_scale(ReachStudyConfig, scale.value) if scale is not None else ReachStudyConfig()
     given = dict(given)
-    fields = {
-        "width": base.width,
-        "networks": base.networks,
-        "seed": base.seed,
-        **dict(base.dqn_overrides),
-    }
+    fields: dict[str, Any] = {"width": base.width, "networks": base.networks, "seed": base.seed}
+    if learner is LearnerChoice.dqn:
+        fields.update(dict(base.dqn_overrides))
     transfer = given.pop("transfer_episodes", None)
     fields.update({k: v for k, v in given.items() if v is not None})
     arm = ArmConfig(n_joints=joints, **dict(base.arm_overrides))
-    dqn = DQNConfig(**fields)
-    return arm, dqn, base.transfer_episodes if transfer is None else transfer
+    config = PPOConfig(**fields) if learner is LearnerChoice.ppo else DQNConfig(**fields)
+    return arm, config, base.transfer_episodes if transfer is None else transfer
 
 
-@app.command("train", short_help="Train DQN networks on the planar arm until they pass validation.")
+@app.command("train", short_help="Train networks on the planar arm until they pass validation.")
 def reach_train(
     out: Annotated[Path, typer.Option(help="run folder to write (config, metrics, results)")],
     joints: Annotated[int, typer.Option(help=doc_of(ArmConfig, "n_joints"))] = 3,
+    learner: Annotated[LearnerChoice, typer.Option(help=LEARNER_HELP)] = LearnerChoice.dqn,
     scale: Annotated[ScaleChoice | None, typer.Option(help=SCALE_HELP_TRAIN)] = None,
     width: Annotated[int | None, typer.Option(help=_help(DQNConfig, "width", 48))] = None,
     networks: Annotated[int | None, typer.Option(help=_help(DQNConfig, "networks", 1))] = None,
@@ -93,8 +110,8 @@ def reach_train(
         list[str] | None,
         typer.Option(
             "--set",
-            help="override any ArmConfig or DQNConfig field, KEY=VALUE (repeatable), "
-            "e.g. --set gamma=0.9",
+            help="override any ArmConfig or DQNConfig (PPOConfig with --learner ppo) field, "
+            "KEY=VALUE (repeatable), e.g. --set gamma=0.9",
         ),
     ] = None,
     transfer_episodes: Annotated[
@@ -108,7 +125,8 @@ def reach_train(
         str | None, typer.Option(help=f"{doc_of(DQNConfig, 'device')} (default: cpu)")
     ] = None,
 ) -> None:
-    """Train DQN networks on the planar arm until they pass the validation test."""
+    """Train networks (the paper's DQN, or batched PPO) on the planar arm until they pass
+    the validation test."""
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from neuromanip.cli.common import parse_sets, user_errors
@@ -123,7 +141,7 @@ def reach_train(
             "transfer_episodes": transfer_episodes,
             "device": device,
         }
-        arm, dqn, transfer = train_configs(scale, joints, given)
+        arm, dqn, transfer = train_configs(scale, joints, given, learner)
         arm, dqn = parse_sets(set_ or [], arm, dqn)
         training = ReachTraining(
             arm,

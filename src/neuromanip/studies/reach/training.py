@@ -1,6 +1,10 @@
 """Reaching study I (Feldotto et al. 2022, sections 3-5): train DQN networks on the
 planar arm until they pass the paper's validation test, with checkpoints and resume.
 
+The learner is the paper's DQN (``rl.dqn.EnsembleDQN``, a ``DQNConfig``) or, beyond the
+paper, batched PPO (``rl.ppo.EnsemblePPO``, a ``PPOConfig``): the configuration's type
+chooses it; both share the validation, the confirmed rule and the run folder.
+
 A pass counts when it is confirmed (``DQNConfig.confirm_pass``, on by default): at the
 validation where the paper's test passes (≥ 279 of 300), a confirmation test on 300 goals
 never used before must pass too, else training goes on. The first pass is the paper's
@@ -10,7 +14,7 @@ goals); results.json keeps both (``validated``/``episodes_to_validate`` the firs
 
 Run folder layout::
 
-    config.json          resolved ArmConfig and DQNConfig
+    config.json          resolved ArmConfig and DQNConfig (or PPOConfig, under "ppo")
     metrics.jsonl        one line per training round (and validation results)
     checkpoint.safetensors  full training state (weights, Adam, replay, RNG), atomic
     policies/net{m}.safetensors  each network's weights at its counted pass (else final)
@@ -33,6 +37,7 @@ import torch
 from neuromanip.errors import UserError
 from neuromanip.rl.dqn import DQNConfig, EnsembleDQN
 from neuromanip.rl.policy import save_policy
+from neuromanip.rl.ppo import EnsemblePPO, PPOConfig
 from neuromanip.rl.validation import VALIDATION_EPISODES, required_successes
 from neuromanip.run_folder import RunFolder, config_differences, describe_fields
 from neuromanip.runs import (
@@ -46,6 +51,25 @@ from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.reach.figures import learning_curve
 
 CHECKPOINT_KIND = "dqn-ensemble"
+#: The checkpoint kind of each learner (the DQN's predates the PPO learner).
+CHECKPOINT_KINDS = {"dqn": CHECKPOINT_KIND, "ppo": "ppo-ensemble"}
+
+LearnerConfig = DQNConfig | PPOConfig
+Learner = EnsembleDQN | EnsemblePPO
+
+
+def learner_name(config: LearnerConfig) -> str:
+    """``dqn`` or ``ppo``: the learner a configuration trains (its key in config.json)."""
+    return "ppo" if isinstance(config, PPOConfig) else "dqn"
+
+
+def make_learner(
+    arm: ArmConfig, config: LearnerConfig, initial_state: dict[str, torch.Tensor] | None
+) -> Learner:
+    """The learner of ``config``'s type on ``arm``."""
+    if isinstance(config, PPOConfig):
+        return EnsemblePPO(arm, config, initial_state=initial_state)
+    return EnsembleDQN(arm, config, initial_state=initial_state)
 
 
 @dataclasses.dataclass
@@ -71,12 +95,13 @@ class MemberRecord:
 
 
 class ReachTraining:
-    """Drives an ``EnsembleDQN`` to validation, writing the run folder as it goes."""
+    """Drives an ``EnsembleDQN`` (or ``EnsemblePPO``) to validation, writing the run
+    folder as it goes."""
 
     def __init__(
         self,
         arm: ArmConfig,
-        dqn: DQNConfig,
+        dqn: LearnerConfig,
         out_dir: str | Path,
         *,
         resume: bool = False,
@@ -92,7 +117,8 @@ class ReachTraining:
         self.out = Path(out_dir)
         self.checkpoint_every_s = checkpoint_every_s
         self.transfer_episodes = transfer_episodes
-        self.agent = EnsembleDQN(arm, dqn, initial_state=initial_state)
+        self.learner = learner_name(dqn)
+        self.agent = make_learner(arm, dqn, initial_state)
         self.records = [MemberRecord() for _ in range(dqn.networks)]
         self.passed_states: dict[int, dict[str, torch.Tensor]] = {}
         self.wall_before_s = 0.0
@@ -105,7 +131,7 @@ class ReachTraining:
     @property
     def config_json(self) -> dict[str, Any]:
         """The resolved configuration as written to config.json."""
-        return {"arm": to_jsonable(self.arm), "dqn": to_jsonable(self.dqn)}
+        return {"arm": to_jsonable(self.arm), self.learner: to_jsonable(self.dqn)}
 
     @property
     def checkpoint_path(self) -> Path:
@@ -113,7 +139,8 @@ class ReachTraining:
         return self.out / "checkpoint.safetensors"
 
     def _load_checkpoint(self) -> None:
-        tensors, meta = load_checkpoint(self.checkpoint_path, kind=CHECKPOINT_KIND)
+        kind = CHECKPOINT_KINDS[self.learner]
+        tensors, meta = load_checkpoint(self.checkpoint_path, kind=kind)
         try:
             self.agent.load_state(tensors, meta["agent"])
         except (KeyError, RuntimeError, ValueError) as exc:
@@ -140,7 +167,7 @@ class ReachTraining:
             "wall_s": wall_s,
             "metric_lines": len(read_jsonl(self.out / "metrics.jsonl")),
         }
-        save_checkpoint(self.checkpoint_path, tensors, meta, kind=CHECKPOINT_KIND)
+        save_checkpoint(self.checkpoint_path, tensors, meta, kind=CHECKPOINT_KINDS[self.learner])
 
     # -- training -------------------------------------------------------------------------
     @property
@@ -242,6 +269,7 @@ class ReachTraining:
         to_confirm = [r.episodes_to_confirm for r in self.records]
         confirmed_eps = [e for e in to_confirm if e is not None]
         results: dict[str, Any] = {
+            "learner": self.learner,
             "n_joints": self.arm.n_joints,
             "width": self.dqn.width,
             "networks": self.dqn.networks,
