@@ -313,6 +313,24 @@ def ratios(ours: dict[str, Any], peer: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+#: The goals of the issue on performance: our DQN to a confirmed pass in at most 1/5 of
+#: SB3 PPO's wall time and in fewer env steps; the batched PPO in at most 1/10.
+GOALS = {"ppo_vs_ours": 5.0, "ppo_vs_ours_batched_ppo": 10.0}
+
+
+def goals(result: dict[str, Any]) -> dict[str, Any]:
+    """Whether each measured comparison meets its goal (wall time, and for the DQN env
+    steps too), from the ratios in ``result``."""
+    out: dict[str, Any] = {}
+    for key, ratio in GOALS.items():
+        if key in result:
+            out[f"{key}.wall_time_goal"] = ratio
+            out[f"{key}.wall_time_met"] = result[key]["wall_time_ratio"] >= ratio
+    if "ppo_vs_ours" in result:
+        out["ppo_vs_ours.fewer_env_steps_met"] = result["ppo_vs_ours"]["env_steps_ratio"] > 1.0
+    return out
+
+
 def machine() -> dict[str, Any]:
     """Where it ran: CPU, load, versions, niceness."""
     import stable_baselines3
@@ -398,6 +416,7 @@ def main() -> None:
             f"PPO / ours to the pass: wall time {bound}{ppo_ratio['wall_time_ratio']:.2f}x, "
             f"env steps {bound}{ppo_ratio['env_steps_ratio']:.2f}x"
         )
+    result["goals"] = goals(result)
     if "ppo_vs_ours_batched_ppo" in result:
         mine = result["ppo_vs_ours_batched_ppo"]
         bound = ">= " if mine["lower_bound"] else ""
