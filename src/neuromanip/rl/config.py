@@ -16,6 +16,25 @@ ALLOWED_WIDTHS = (16, 32, 48, 64, 128, 256, 512)
 DEVICE_FORMAT = re.compile(r"cpu|cuda(:[0-9]+)?")
 
 
+def check_network(width: int, hidden_widths: tuple[int, ...], device: object) -> None:
+    """The checks every reach learner's configuration makes of its network and device:
+    an allowed width, per-layer widths 1 to 4096, a device name cpu, cuda or cuda:N."""
+    if width not in ALLOWED_WIDTHS:
+        allowed = ", ".join(str(w) for w in ALLOWED_WIDTHS)
+        raise UserError(f"--width: {width!r} is not allowed; choose one of {allowed}")
+    if any(not (1 <= int(w) <= 4096) for w in hidden_widths):
+        raise UserError(f"hidden_widths: {hidden_widths!r}; each must be 1 to 4096")
+    if not (isinstance(device, str) and DEVICE_FORMAT.fullmatch(device)):
+        raise UserError(f"--device: {device!r} is not allowed; use cpu, cuda or cuda:N")
+
+
+def hidden_widths_of(width: int, layers: int, explicit: tuple[int, ...]) -> tuple[int, ...]:
+    """The hidden widths: ``explicit`` when given, else ``layers`` layers of ``width``."""
+    if explicit:
+        return tuple(int(w) for w in explicit)
+    return (width,) * layers
+
+
 @dataclasses.dataclass(frozen=True)
 class DQNConfig(Knobs):
     """DQN and ensemble-training parameters."""
@@ -71,29 +90,21 @@ class DQNConfig(Knobs):
     def check(self) -> None:
         """The allowed widths, counts and per-layer widths; the temperature decays; the
         device name's format (cpu, cuda, cuda:N)."""
-        if self.width not in ALLOWED_WIDTHS:
-            allowed = ", ".join(str(w) for w in ALLOWED_WIDTHS)
-            raise UserError(f"--width: {self.width!r} is not allowed; choose one of {allowed}")
+        check_network(self.width, self.hidden_widths, self.device)
         if not (1 <= self.networks <= 256):
             raise UserError(f"--networks: {self.networks!r} is not allowed; use 1 to 256")
         if not (1 <= self.budget_episodes <= 100_000_000):
             raise UserError(
                 f"--budget-episodes: {self.budget_episodes!r} is not allowed; use 1 to 100000000"
             )
-        if any(not (1 <= int(w) <= 4096) for w in self.hidden_widths):
-            raise UserError(f"hidden_widths: {self.hidden_widths!r}; each must be 1 to 4096")
         check_range(
             "DQNConfig", "temperature_end", self.temperature_end, 1e-6, self.temperature_start
         )
-        if not (isinstance(self.device, str) and DEVICE_FORMAT.fullmatch(self.device)):
-            raise UserError(f"--device: {self.device!r} is not allowed; use cpu, cuda or cuda:N")
 
     @property
     def widths(self) -> tuple[int, ...]:
         """Hidden widths of the network."""
-        if self.hidden_widths:
-            return tuple(int(w) for w in self.hidden_widths)
-        return (self.width,) * self.hidden_layers
+        return hidden_widths_of(self.width, self.hidden_layers, self.hidden_widths)
 
     def member_seed(self, m: int) -> int:
         """Seed of network ``m``."""

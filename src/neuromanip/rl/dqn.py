@@ -42,17 +42,12 @@ import torch
 from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 from neuromanip.rl.config import ALLOWED_WIDTHS as ALLOWED_WIDTHS
 from neuromanip.rl.config import DQNConfig as DQNConfig
+from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state
 from neuromanip.rl.replay import EnsembleReplay
-from neuromanip.rl.validation import (
-    VALIDATION_EPISODES,
-    greedy_actions,
-    passes,
-    run_greedy_episodes,
-)
+from neuromanip.rl.validation import CONFIRM_STREAM as CONFIRM_STREAM
+from neuromanip.rl.validation import GreedyTests, greedy_actions
+from neuromanip.rl.validation import validation_rngs as validation_rngs
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
-
-#: Goal stream of the confirmation tests (``EnsembleDQN.confirm``); see ``validation_rngs``.
-CONFIRM_STREAM = 4
 
 
 def _streams(seed: int) -> dict[str, Any]:
@@ -74,14 +69,7 @@ def _streams(seed: int) -> dict[str, Any]:
     }
 
 
-def validation_rngs(seeds: list[int], stream: int, index: int) -> list[np.random.Generator]:
-    """Fresh, reproducible goal generators for validation ``index`` of ``stream``: 1 the
-    paper's validation test, 2 the held-out test, 3 the pruning study's fixed goals
-    (``studies.prune.measure``), 4 the confirmation test (``CONFIRM_STREAM``)."""
-    return [np.random.default_rng([s, stream, index]) for s in seeds]
-
-
-class EnsembleDQN:
+class EnsembleDQN(GreedyTests):
     """M DQN learners on the planar arm, stepped and updated as one batched computation."""
 
     def __init__(
@@ -256,29 +244,7 @@ class EnsembleDQN:
         self.updates += 1
         return loss_per_net.detach().mean()
 
-    # -- evaluation -------------------------------------------------------------------------
-    def final_rewards(self, stream: int, index: int, episodes: int = VALIDATION_EPISODES):
-        """Greedy final rewards (M, episodes) on fresh goals of ``stream``/``index``."""
-        rngs = validation_rngs(self.seeds, stream, index)
-        return run_greedy_episodes(self.online, self.arm_config, rngs, episodes, device=self.device)
-
-    def successes(self, stream: int, index: int) -> np.ndarray:
-        """Successes per network (final reward ≥ r̄) on 300 greedy episodes of goals
-        ``stream``/``index``."""
-        rewards = self.final_rewards(stream=stream, index=index)
-        return (rewards >= self.arm_config.success_reward).sum(axis=1)
-
-    def validate(self) -> np.ndarray:
-        """The paper's validation test on 300 fresh episodes: successes per network."""
-        self.validations += 1
-        return self.successes(stream=1, index=self.validations - 1)
-
-    def confirm(self) -> np.ndarray:
-        """The confirmation test: the paper's test on 300 goals never used before (stream
-        4, a new index each time): successes per network."""
-        self.confirmations += 1
-        return self.successes(stream=CONFIRM_STREAM, index=self.confirmations - 1)
-
+    # -- evaluation (GreedyTests: final_rewards, successes, validate, confirm) ---------
     def act_greedy(self, obs: torch.Tensor) -> torch.Tensor:
         """Greedy actions (M, B, n) on the CPU for observations (M, B, obs_dim) on any
         device."""
@@ -294,13 +260,7 @@ class EnsembleDQN:
             tensors[f"online.{k}"] = v.cpu()
         for k, v in self.target.state_dict().items():
             tensors[f"target.{k}"] = v.cpu()
-        for i, p in enumerate(self.online.parameters()):
-            st = self.optimizer.state.get(p, {})
-            if st:
-                tensors[f"adam.{i}.exp_avg"] = st["exp_avg"].cpu()
-                tensors[f"adam.{i}.exp_avg_sq"] = st["exp_avg_sq"].cpu()
-                step = torch.as_tensor(st["step"]).cpu()
-                tensors[f"adam.{i}.step"] = step.reshape(1).float()
+        tensors.update(adam_state_tensors(self.optimizer, list(self.online.parameters())))
         for i, g in enumerate(self.explore_gens):
             tensors[f"rng.explore.{i}"] = g.get_state()
         for i, g in enumerate(self.sample_gens):
@@ -327,14 +287,7 @@ class EnsembleDQN:
         prefix_target = {k[7:]: v for k, v in tensors.items() if k.startswith("target.")}
         self.online.load_state_dict(prefix_online)
         self.target.load_state_dict(prefix_target)
-        for i, p in enumerate(self.online.parameters()):
-            if f"adam.{i}.exp_avg" in tensors:
-                # Adam keeps its (non-capturable) step count on the CPU, moments by p.
-                self.optimizer.state[p] = {
-                    "exp_avg": tensors[f"adam.{i}.exp_avg"].to(p.device, copy=True),
-                    "exp_avg_sq": tensors[f"adam.{i}.exp_avg_sq"].to(p.device, copy=True),
-                    "step": torch.tensor(float(tensors[f"adam.{i}.step"][0])),
-                }
+        load_adam_state(self.optimizer, list(self.online.parameters()), tensors)
         for i, g in enumerate(self.explore_gens):
             g.set_state(tensors[f"rng.explore.{i}"].cpu())
         for i, g in enumerate(self.sample_gens):
@@ -347,7 +300,3 @@ class EnsembleDQN:
         self.updates = int(meta["updates"])
         self.validations = int(meta["validations"])
         self.confirmations = int(meta.get("confirmations", 0))
-
-    def passes(self, successes: int) -> bool:
-        """Whether a success count passes the validation test."""
-        return passes(int(successes))

@@ -27,9 +27,9 @@ import numpy as np
 import torch
 
 from neuromanip.nets.mlp import MLPEnsemble, resolve_device
-from neuromanip.rl.dqn import CONFIRM_STREAM, validation_rngs
+from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state
 from neuromanip.rl.ppo_config import PPOConfig as PPOConfig
-from neuromanip.rl.validation import VALIDATION_EPISODES, passes, run_greedy_episodes
+from neuromanip.rl.validation import GreedyTests
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
 
@@ -75,7 +75,7 @@ def gae(
     return advantages, advantages + values[:steps]
 
 
-class EnsemblePPO:
+class EnsemblePPO(GreedyTests):
     """M PPO learners on the planar arm, stepped and updated as one batched computation
     (the agent protocol of ``studies.reach.training.ReachTraining``)."""
 
@@ -106,11 +106,7 @@ class EnsemblePPO:
         )
         self.online.to(self.device)
         self.critic.to(self.device)
-        self.optimizer = torch.optim.Adam(
-            [*self.online.parameters(), *self.critic.parameters()],
-            lr=config.learning_rate,
-            foreach=True,
-        )
+        self.optimizer = torch.optim.Adam(self._params(), lr=config.learning_rate, foreach=True)
         self.arms = PlanarArmBatch(arm, batch=m * config.envs_per_network)
         self.rounds = 0
         self.steps_per_arm = 0
@@ -240,41 +236,21 @@ class EnsemblePPO:
         entropy = joint_entropy(logits, n_joints).mean(dim=1)
         return policy + c.value_coef * value - c.entropy_coef * entropy
 
+    def _params(self) -> list[torch.nn.Parameter]:
+        """The actor's parameters, then the critic's (the optimiser's order)."""
+        return [*self.online.parameters(), *self.critic.parameters()]
+
     def _clip_per_member(self) -> None:
         """Scale each network's gradient (actor and critic together) to norm at most
         ``max_grad_norm``, by its own norm: the members stay independent."""
-        params = [p for p in (*self.online.parameters(), *self.critic.parameters())]
-        grads = [p.grad for p in params if p.grad is not None]
+        grads = [p.grad for p in self._params() if p.grad is not None]
         m = self.config.networks
         sq = torch.stack([g.reshape(m, -1).pow(2).sum(dim=1) for g in grads]).sum(dim=0)
         scale = (self.config.max_grad_norm / (sq.sqrt() + 1e-6)).clamp(max=1.0)
         for g in grads:
             g.mul_(scale.reshape(m, *([1] * (g.dim() - 1))))
 
-    # -- evaluation (as rl.dqn.EnsembleDQN) -------------------------------------------------
-    def final_rewards(self, stream: int, index: int, episodes: int = VALIDATION_EPISODES):
-        """Greedy final rewards (M, episodes) on fresh goals of ``stream``/``index``."""
-        rngs = validation_rngs(self.seeds, stream, index)
-        return run_greedy_episodes(self.online, self.arm_config, rngs, episodes, device=self.device)
-
-    def successes(self, stream: int, index: int) -> np.ndarray:
-        """Successes per network on 300 greedy episodes of goals ``stream``/``index``."""
-        rewards = self.final_rewards(stream=stream, index=index)
-        return (rewards >= self.arm_config.success_reward).sum(axis=1)
-
-    def validate(self) -> np.ndarray:
-        """The paper's validation test on 300 fresh episodes: successes per network."""
-        self.validations += 1
-        return self.successes(stream=1, index=self.validations - 1)
-
-    def confirm(self) -> np.ndarray:
-        """The confirmation test on 300 goals never used before (stream 4)."""
-        self.confirmations += 1
-        return self.successes(stream=CONFIRM_STREAM, index=self.confirmations - 1)
-
-    def passes(self, successes: int) -> bool:
-        """Whether a success count passes the validation test."""
-        return passes(int(successes))
+    # -- evaluation: GreedyTests (final_rewards, successes, validate, confirm, passes) --
 
     # -- checkpoint state -------------------------------------------------------------------
     def state_tensors(self) -> dict[str, torch.Tensor]:
@@ -283,13 +259,7 @@ class EnsemblePPO:
         for name, net in (("online", self.online), ("critic", self.critic)):
             for k, v in net.state_dict().items():
                 tensors[f"{name}.{k}"] = v.cpu()
-        params = [*self.online.parameters(), *self.critic.parameters()]
-        for i, p in enumerate(params):
-            st = self.optimizer.state.get(p, {})
-            if st:
-                tensors[f"adam.{i}.exp_avg"] = st["exp_avg"].cpu()
-                tensors[f"adam.{i}.exp_avg_sq"] = st["exp_avg_sq"].cpu()
-                tensors[f"adam.{i}.step"] = torch.as_tensor(st["step"]).cpu().reshape(1).float()
+        tensors.update(adam_state_tensors(self.optimizer, self._params()))
         for i, g in enumerate(self.draw_gens):
             tensors[f"rng.draw.{i}"] = g.get_state()
         return tensors
@@ -312,14 +282,7 @@ class EnsemblePPO:
             net.load_state_dict(
                 {k[len(prefix) :]: v for k, v in tensors.items() if k.startswith(prefix)}
             )
-        params = [*self.online.parameters(), *self.critic.parameters()]
-        for i, p in enumerate(params):
-            if f"adam.{i}.exp_avg" in tensors:
-                self.optimizer.state[p] = {
-                    "exp_avg": tensors[f"adam.{i}.exp_avg"].to(p.device, copy=True),
-                    "exp_avg_sq": tensors[f"adam.{i}.exp_avg_sq"].to(p.device, copy=True),
-                    "step": torch.tensor(float(tensors[f"adam.{i}.step"][0])),
-                }
+        load_adam_state(self.optimizer, self._params(), tensors)
         for i, g in enumerate(self.draw_gens):
             g.set_state(tensors[f"rng.draw.{i}"].cpu())
         for rng, state in zip(self.env_rngs, meta["env_rngs"], strict=True):

@@ -14,8 +14,7 @@ from __future__ import annotations
 import dataclasses
 
 from neuromanip.config import Knobs, knob
-from neuromanip.errors import UserError
-from neuromanip.rl.config import ALLOWED_WIDTHS, DEVICE_FORMAT
+from neuromanip.rl.config import check_network, hidden_widths_of
 
 
 @dataclasses.dataclass(frozen=True)
@@ -59,20 +58,12 @@ class PPOConfig(Knobs):
 
     def check(self) -> None:
         """The allowed widths and per-layer widths; the device name's format."""
-        if self.width not in ALLOWED_WIDTHS:
-            allowed = ", ".join(str(w) for w in ALLOWED_WIDTHS)
-            raise UserError(f"--width: {self.width!r} is not allowed; choose one of {allowed}")
-        if any(not (1 <= int(w) <= 4096) for w in self.hidden_widths):
-            raise UserError(f"hidden_widths: {self.hidden_widths!r}; each must be 1 to 4096")
-        if not (isinstance(self.device, str) and DEVICE_FORMAT.fullmatch(self.device)):
-            raise UserError(f"--device: {self.device!r} is not allowed; use cpu, cuda or cuda:N")
+        check_network(self.width, self.hidden_widths, self.device)
 
     @property
     def widths(self) -> tuple[int, ...]:
         """Hidden widths of the actor and of the critic."""
-        if self.hidden_widths:
-            return tuple(int(w) for w in self.hidden_widths)
-        return (self.width,) * self.hidden_layers
+        return hidden_widths_of(self.width, self.hidden_layers, self.hidden_widths)
 
     def member_seed(self, m: int) -> int:
         """Seed of network ``m``."""

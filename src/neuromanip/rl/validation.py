@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from scipy.stats import binom
 
+from neuromanip.nets.mlp import MLPEnsemble
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
 VALIDATION_EPISODES = 300
@@ -88,3 +89,56 @@ def run_greedy_episodes(
 def passes(successes: int, episodes: int = VALIDATION_EPISODES) -> bool:
     """Whether ``successes`` of ``episodes`` pass the one-sided binomial test."""
     return successes >= required_successes(episodes)
+
+
+#: Goal stream of the confirmation tests (``GreedyTests.confirm``); see ``validation_rngs``.
+CONFIRM_STREAM = 4
+
+
+def validation_rngs(seeds: list[int], stream: int, index: int) -> list[np.random.Generator]:
+    """Fresh, reproducible goal generators for validation ``index`` of ``stream``: 1 the
+    paper's validation test, 2 the held-out test, 3 the pruning study's fixed goals
+    (``studies.prune.measure``), 4 the confirmation test (``CONFIRM_STREAM``)."""
+    return [np.random.default_rng([s, stream, index]) for s in seeds]
+
+
+class GreedyTests:
+    """The tests of a reach learner's greedy policy, shared by every learner: the class
+    provides ``online`` (the network whose 3n outputs are read as triplets),
+    ``arm_config``, ``seeds`` (one per network), ``device`` and the counters
+    ``validations`` and ``confirmations``."""
+
+    online: MLPEnsemble
+    arm_config: ArmConfig
+    seeds: list[int]
+    device: torch.device
+    validations: int
+    confirmations: int
+
+    def final_rewards(
+        self, stream: int, index: int, episodes: int = VALIDATION_EPISODES
+    ) -> np.ndarray:
+        """Greedy final rewards (M, episodes) on fresh goals of ``stream``/``index``."""
+        rngs = validation_rngs(self.seeds, stream, index)
+        return run_greedy_episodes(self.online, self.arm_config, rngs, episodes, device=self.device)
+
+    def successes(self, stream: int, index: int) -> np.ndarray:
+        """Successes per network (final reward ≥ r̄) on 300 greedy episodes of goals
+        ``stream``/``index``."""
+        rewards = self.final_rewards(stream=stream, index=index)
+        return (rewards >= self.arm_config.success_reward).sum(axis=1)
+
+    def validate(self) -> np.ndarray:
+        """The paper's validation test on 300 fresh episodes: successes per network."""
+        self.validations += 1
+        return self.successes(stream=1, index=self.validations - 1)
+
+    def confirm(self) -> np.ndarray:
+        """The confirmation test: the paper's test on 300 goals never used before (stream
+        4, a new index each time): successes per network."""
+        self.confirmations += 1
+        return self.successes(stream=CONFIRM_STREAM, index=self.confirmations - 1)
+
+    def passes(self, successes: int) -> bool:
+        """Whether a success count passes the validation test."""
+        return passes(int(successes))
