@@ -10,6 +10,9 @@ all of them alike), over ``--frames`` random poses:
     render               MuJoCo offscreen render (EGL; llvmpipe on a machine without a GPU)
     render_fps           render + image model (brightness 16, saturation 255) + segment
     render_estimate_fps  the whole loop: render + image model + segment + angles
+    segment_fps_side     segment + joint angles of the side camera's picture (issue 17)
+    fused_segment_fps    both views' segment + angles + their fusion, per moment (its
+                         ``_per_view`` is that times the two views: the per-view goal)
 
 Two clocks: ``*_cpu`` is frames per CPU second of this process (all its threads, the GL
 rasteriser's included): the rate of one dedicated core, what the limits ask for; the plain
@@ -41,8 +44,9 @@ from neuromanip.runs import atomic_write_json
 from neuromanip.studies.camera.study import random_poses
 from neuromanip.vision.angles import JointAngleEstimator
 from neuromanip.vision.camera import TUNED_SETTINGS, HandCamera
+from neuromanip.vision.views import HandCameras, fused_estimator
 
-LIMITS = {"segment_fps": 2000.0, "render_fps": 200.0}
+LIMITS = {"segment_fps": 2000.0, "render_fps": 200.0, "segment_fps_side": 2000.0}
 
 
 def _v0_estimator(camera: HandCamera) -> Any:
@@ -77,8 +81,10 @@ def main() -> None:
     poses = random_poses(args.frames, np.random.default_rng(args.seed))
     n = len(poses)
     load_before = os.getloadavg()
-    with HandCamera() as camera:
+    with HandCamera() as camera, HandCameras() as cameras:
         estimator = JointAngleEstimator(camera.camera, geometry=camera.world.geometry)
+        fused = fused_estimator(cameras)
+        views = [cameras.capture(p, TUNED_SETTINGS) for p in poses]
         old = _v0_estimator(camera)
         images = [camera.capture(p, TUNED_SETTINGS) for p in poses]
         differ = sum(
@@ -97,6 +103,8 @@ def main() -> None:
             "render_estimate_fps": lambda i: estimator.estimate(
                 camera.capture(poses[i], TUNED_SETTINGS)
             ),
+            "segment_fps_side": lambda i: fused.estimators[1].estimate(views[i][1]),
+            "fused_segment_fps": lambda i: fused.estimate(views[i]),
         }
         for work in stages.values():  # warm-up
             one_round(work, min(n, 20))
@@ -111,6 +119,8 @@ def main() -> None:
     for key, values in samples.items():
         rates[key] = float(np.median([w for w, _ in values]))
         rates[f"{key}_cpu"] = float(np.median([c for _, c in values]))
+    rates["fused_segment_fps_per_view_cpu"] = 2.0 * rates["fused_segment_fps_cpu"]
+    rates["fused_segment_fps_per_view"] = 2.0 * rates["fused_segment_fps"]
     result = {
         **rates,
         "limits": LIMITS,

@@ -11,6 +11,7 @@ averages are recorded), so the settings are compared by steps first.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shlex
 import sys
@@ -76,9 +77,15 @@ def main() -> None:
     command = shlex.join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *sys.argv[1:]])
     if niceness:
         command = f"nice -n {niceness} {command}"
+    # Settings already measured in --out (same seed and step cap) are kept: rerunning
+    # resumes the table instead of redoing it.
     rows: dict[str, Any] = {}
+    if args.out.exists():
+        saved = json.loads(args.out.read_text())
+        if (saved.get("seed"), saved.get("max_env_steps")) == (args.seed, args.max_steps):
+            rows = dict(saved.get("settings", {}))
     start = time.perf_counter()
-    for name in args.only:
+    for name in [n for n in args.only if n not in rows]:
         rows[name] = row = run(SETTINGS[name], args.seed, args.max_steps)
         print(
             f"{name:<20} passed={row['passed']} {row['env_steps']:>9} steps {row['wall_s']:7.1f} s"

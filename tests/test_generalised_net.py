@@ -4,6 +4,7 @@ Eq. 10 against autograd, a small learning task, save/load and bad input."""
 import copy
 import math
 
+import numpy as np
 import pytest
 import torch
 from hypothesis import given, settings
@@ -250,3 +251,22 @@ def test_bad_input_is_refused() -> None:
         GeneralisedNetwork((1, 2, 1), knots=[3, 3, 3])
     with pytest.raises(UserError, match="hidden"):
         GeneralisedNetConfig(hidden=(0,))
+
+
+@pytest.mark.parametrize("sizes", [(3, 5), (2, 4, 3)])
+def test_evaluate_numpy_equals_forward_within_rounding(sizes: tuple[int, ...]) -> None:
+    from neuromanip.nets.generalised import evaluate_numpy
+
+    net = GeneralisedNetwork(sizes, input_low=-1.0, input_high=2.0, knots=5, seed=7)
+    with torch.no_grad():
+        for layer in net.layers:
+            layer.consequents.normal_(generator=torch.Generator().manual_seed(1))
+    x = torch.linspace(-1.5, 2.5, 41, dtype=torch.float64)[:, None].repeat(1, sizes[0])
+    x[:, 0] = x[:, 0].flip(0)  # clamped below and above, knots hit exactly
+    with torch.no_grad():
+        expected = net(x).numpy()
+    np.testing.assert_allclose(evaluate_numpy(net, x.numpy()), expected, rtol=0, atol=1e-12)
+    with pytest.raises(UserError, match="contains NaN"):
+        evaluate_numpy(net, np.full((1, sizes[0]), np.nan))
+    with pytest.raises(UserError, match="must have shape"):
+        evaluate_numpy(net, np.zeros((2, sizes[0] + 1)))

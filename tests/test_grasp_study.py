@@ -41,6 +41,10 @@ TINY = [
 REQUIRED = (
     "slip_mean_output_with_slip",
     "slip_mean_output_without_slip",
+    "slip_sse_training_trials",
+    "slip_ambiguous_trial_fraction",
+    "slip_ambiguous_trial_fraction_single_row",
+    "slip_mean_output_with_slip_single_row",
     "slip_accuracy",
     "optimal_grasp_rate_after_15",
     "hardness_test_assignment_distance",
@@ -126,7 +130,15 @@ def test_run_folder_and_required_keys(run: Path) -> None:
     )
     assert set(results["rpn_epochs_sweep"]) == {"epochs1", "epochs10"}
     table = (run / "ours_vs_paper.md").read_text()
-    assert "| slip network: mean output with slip | 0.9863 |" in table
+    assert "| slip network on the shear rows: mean output with slip (test objects) | 0.9863 |" in (
+        table
+    )
+    assert "| slip network on the shear rows: SSE on its training trials | 0.006 |" in table
+    # No detector of the rows' inputs beats their floor; each pattern's trials are counted.
+    assert results["slip_sse_training_trials"] >= results["slip_sse_training_trials_floor"] - 1e-9
+    patterns = results["slip_shear_patterns"]
+    assert sum(map(sum, patterns.values())) == results["slip_shear_train_trials"]
+    assert all(len(p) == 6 for p in patterns)
     assert "| the grasp r ranks best (the paper's optimum) chosen after 15" in table
     stages = [r.get("stage") for r in read_jsonl(run / "metrics.jsonl")]
     assert {"data", "hardness", "slip", "rpn_sweep", "learner"} <= set(stages)
@@ -181,7 +193,8 @@ def test_the_new_object_counts_curls_until_its_neuron_settles(run: Path) -> None
 
 @pytest.mark.slow
 def test_figures_3_4_7_are_written(run: Path) -> None:
-    for stem in ("fig3_hardness", "fig4_slip_training", "fig7_rpn_weights", "curls", "learners"):
+    stems = ("fig3_hardness", "fig4_slip_training", "shear_rows", "fig7_rpn_weights", "curls")
+    for stem in (*stems, "learners"):
         for ext in ("png", "svg"):
             assert (run / "figures" / f"{stem}.{ext}").stat().st_size > 1000, stem
 

@@ -236,7 +236,10 @@ def test_an_sma_controller_drives_the_sma_env(tmp_path: Path) -> None:
     bench = _bench(tmp_path / "run", HandConfig())
     controller = _trained(bench)
     policy = load_policy(bench.checkpoint("train"))
-    env = gym.make("neuromanip/SMAHand-v0", step_s=1.0, rest_s=0.2, desired_deg=(30.0, 60.0))
+    # References held 2 s (the study holds them 2-4 s): an onset-gated move from a cold
+    # wire (control.pwm, move_scheme "onset") approaches its edge slowly and does not end
+    # within 1 s (measured: 34.7 deg mean error against 40.9 idle at 1 s, 21.6 of 42.9 at 2 s).
+    env = gym.make("neuromanip/SMAHand-v0", step_s=2.0, rest_s=0.2, desired_deg=(30.0, 60.0))
     obs, _ = env.reset(seed=0)
     controller.reset()
     n = controller.n_actuators

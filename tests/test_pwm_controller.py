@@ -98,7 +98,7 @@ def test_pwm_law_with_hand_set_networks_is_exact() -> None:
     # pulse 0.05 s = 2.5 periods: two periods at the move duty, one mixing half and half,
     # then the hold duty, which puts z in the middle of the window [0.2, 0.4]. The network
     # gives pulse x net drive; from 0 deg (xi 1) the drive is 0.9/(1 - 0.2) - 0.4 = 0.725.
-    ctrl = _controller(move_duty=0.9)
+    ctrl = _controller(move_duty=0.9, move_scheme="timed")
     _set_constant_networks(ctrl, 0.05 * 0.725)
     angles = np.zeros((1, 8))
     ctrl.set_reference(np.full((1, 8), 50 * DEG), angles)
@@ -121,7 +121,7 @@ def test_pwm_law_with_hand_set_networks_is_exact() -> None:
 
 
 def test_a_settled_move_trains_the_timing_network_by_eq10() -> None:
-    ctrl = _controller(settle_s=0.04)
+    ctrl = _controller(settle_s=0.04, move_scheme="timed")
     before = copy.deepcopy(ctrl.timing_network)
     angles = np.full((1, 8), 30 * DEG)
     ctrl.arrival[:] = -1  # arrived from above, wire warm: an "up after down" move
@@ -156,8 +156,10 @@ def test_learns_a_short_staircase() -> None:
         hand.reset()
         trace = run_control(ctrl, hand, protocol, 20.0)
         errors.append(max(float(np.abs(s.error_deg).max()) for s in trace.segments[1:]))
-    assert errors[0] > 10.0
-    assert errors[-1] < 3.0, errors  # measured 0.5
+    # measured 10.0, 5.1, 3.1, 2.0, 0.98, 0.66 deg (the timed scheme: 33.2 ... 0.82)
+    assert errors[0] > 8.0
+    assert errors[-1] < 1.0, errors
+    assert errors == sorted(errors, reverse=True)
     assert ctrl.moves.sum() == 8 * 2  # no corrections by default: one move per step
 
 
@@ -184,7 +186,7 @@ def test_an_exactly_reduced_timing_network_drives_the_same_duties() -> None:
     # up and for down moves (span {max(0, -u), max(0, u)} plus the constant: 3 sets), so a
     # reduction at a tiny threshold is exact
     protocol = staircase((20, 50), step_s=1.5, rest_s=2.0)
-    frozen = _controller()
+    frozen = _controller(move_scheme="timed")
     frozen.use_networks(learning=False)
     reduced = copy.deepcopy(frozen)
     net, report = reduce_network(frozen.timing_network, threshold=1e-9)  # type: ignore[arg-type]
@@ -412,14 +414,24 @@ def test_observer_kernel_equals_the_numpy_formula_and_compiled_equals_python() -
     for m in masks:
         np.testing.assert_array_equal(m[0], m[1])
     outs = []
+    move = np.where(ctrl.direction > 0, 1.0, 0.0)
+    stage = rng.choice([0, 1, 2], (16, 8))
+    approach_z, approach_duty = rng.uniform(0, 0.8, (16, 8)), rng.uniform(0, 1, (16, 8))
     for f in (pwm_kernels.tick_duty, pwm_kernels.tick_duty.py_func):  # type: ignore[attr-defined]
         state = [a.copy() for a in (ctrl.remaining_s, ctrl.pulse_s, ctrl.since_end_s, z, prev)]
+        gate = [move.copy(), stage.copy()]
         d = f(now, ctrl.reference_rad, lower, ctrl.direction, ctrl.hold_duty, *state,
-              0.02, 1.0, alpha, cfg.resistance_drop, cfg.latent_duty, span)  # fmt: skip
-        outs.append([d, *state])
+              0.02, gate[0], gate[1], approach_z, approach_duty, alpha,
+              cfg.resistance_drop, cfg.latent_duty, span)  # fmt: skip
+        outs.append([d, *state, *gate])
     for a, b in zip(*outs, strict=True):
         np.testing.assert_array_equal(a, b)
     assert 0.0 < float(outs[0][0].max()) <= 1.0
+    # stage 1 -> 2 where z reached approach_z in the move's direction, with its duty
+    entered = (stage == 1) & (ctrl.direction * (z - approach_z) >= 0)
+    assert entered.any() and ((stage == 1) & ~entered).any()
+    np.testing.assert_array_equal(outs[0][-1], np.where(entered, 2, stage))
+    np.testing.assert_array_equal(outs[0][-2], np.where(entered, approach_duty, move))
 
 
 def test_pwm_and_pid_share_the_actuator_setup() -> None:
@@ -474,7 +486,9 @@ def test_reading_median_equals_feeding_the_hand_computed_medians() -> None:
     readings at the second tick, the reading itself at the first and after a reset)."""
     rng = np.random.default_rng(5)
     readings = np.radians(rng.uniform(0.0, 60.0, (40, 1, 8)))
-    filtered, plain = _controller(reading_median_ticks=3), _controller()
+    # a fixed onset lag: the derived one counts the median's delay (tests/test_sma_onset.py)
+    filtered = _controller(reading_median_ticks=3, onset_lag=0.015)
+    plain = _controller(onset_lag=0.015)
     for ctrl in (filtered, plain):
         ctrl.set_reference(np.full((1, 8), 30 * DEG), readings[0])
     for _ in range(2):

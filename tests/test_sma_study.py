@@ -24,6 +24,9 @@ TINY = {
     "drift_trials": 2,
     "step_max_trials": 1,
     "svd_thresholds": (0.0, 0.05),
+    "prior_off_max_trials": 1,
+    "ablations": False,  # tests/test_sma_ablations.py runs these phases
+    "sensors": False,
 }
 
 
@@ -50,6 +53,16 @@ def test_results_hold_the_issue_keys_and_the_paper_numbers(tiny_run: tuple[Path,
         tuple(row) for row in PAPER_FIG11
     ]
     assert saved["paper_max_abs_error_deg"] == 5.0
+    # the paper's band (-5, +3) beside our signed worst errors of every staircase, and the
+    # first staircase after the 10 C step
+    assert (saved["paper_min_error_deg"], saved["paper_max_error_deg"]) == (-5.0, 3.0)
+    low, high = saved["min_error_deg_every_staircase"], saved["max_error_deg_every_staircase"]
+    assert low <= min(r["min_deg"] - r["desired_deg"] for r in table)
+    assert high >= max(r["max_deg"] - r["desired_deg"] for r in table)
+    assert saved["within_paper_band_every_staircase"] == (low >= -5.0 and high <= 3.0)
+    first = (saved["min_error_deg_after_ambient_step"], saved["max_error_deg_after_ambient_step"])
+    assert saved["worst_error_deg_after_ambient_step"] == max(abs(e) for e in first)
+    assert low <= first[0] and high >= first[1]
     assert saved["paper_fig11_trials"] == 10
     # SVD levels: complexity before/after, the bound and the measured error under it
     for level in saved["svd_levels"]:

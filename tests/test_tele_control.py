@@ -165,7 +165,7 @@ def test_controller_state_from_an_sma_checkpoint(tmp_path: Path) -> None:
         reading_median_ticks=3,
         onset_deg=1.0,
         drift_deg=1.0,
-        onset_lag=0.03,
+        sensor_delay_s=0.02,  # one tick: the picture is used one tick late
     )
 
 
@@ -238,9 +238,12 @@ def test_camera_feedback_late_held_and_pinned() -> None:
         assert held.sum() == fb.missing - before <= 2  # a missing one is the rest angle
         np.testing.assert_allclose(seen20[held], rest[held])
         before = fb.missing
-        blind = fb.measure(hand)  # the half-closed picture
-        assert fb.missing - before == 8  # every marker lost ...
-        np.testing.assert_array_equal(blind, seen20)  # ... every angle held
+        blind = fb.measure(hand)  # the half-closed picture: the seed's view loses them all
+        lost = fb.missing - before
+        held = blind == seen20  # a lost one keeps the previous reading, bit for bit ...
+        assert 1 <= lost <= 8 and int(held.sum()) == lost
+        half = np.where(is_mcp, 45.0, 30.0) * DEG  # ... and what the side view reads is right
+        np.testing.assert_allclose(blind[~held], half[~held], atol=2.5 * DEG)
         assert fb.frames == 4
         # the slave: references of undriven joints are kept and shown, not applied
         _pose(hand, 0.0, 0.0, 0.0)

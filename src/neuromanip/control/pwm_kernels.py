@@ -140,25 +140,34 @@ def tick_duty(
     z: FloatArray,
     prev_angle: FloatArray,
     period_s: float,
-    move_duty: float,
+    move_duty: FloatArray,
+    stage: IntArray,
+    approach_z: FloatArray,
+    approach_duty: FloatArray,
     alpha: float,
     resistance_drop: float,
     latent_duty: float,
     span_rad: float,
 ) -> FloatArray:
-    """Steps 5–6 of ``PWMController.step``, in place on the pulse bookkeeping, ``z`` and
-    ``prev_angle``; returns the duty.
+    """Steps 5–6 of ``PWMController.step``, in place on the pulse bookkeeping, ``z``,
+    ``prev_angle``, ``stage`` and ``move_duty``; returns the duty.
 
-    The move duty (up) or off (down) for the pulse, the hold duty after it; the last period
-    of a pulse mixes them in proportion (``frac`` of the period left); a wire at rest is off.
+    The move's duty ``move_duty`` (per wire: the move duty up, off down) for the pulse, the
+    hold duty after it; the last period of a pulse mixes them in proportion (``frac`` of
+    the period left); a wire at rest is off. An onset-gated move in stage 1 (heating or
+    cooling towards its edge) whose observer z has reached ``approach_z`` (in the move's
+    direction) enters stage 2: its duty becomes ``approach_duty``.
     """
     duty = np.empty_like(angles)
     for b in range(angles.shape[0]):
         for a in range(angles.shape[1]):
             rem = remaining_s[b, a]
             moving = rem > 0.0
+            if stage[b, a] == 1 and direction[b, a] * (z[b, a] - approach_z[b, a]) >= 0.0:
+                stage[b, a] = 2
+                move_duty[b, a] = approach_duty[b, a]
             frac = min(max(rem / period_s, 0.0), 1.0)
-            move = move_duty if direction[b, a] > 0 else 0.0
+            move = move_duty[b, a]
             hold = hold_duty[b, a]
             d = frac * move + (1.0 - frac) * hold if moving else hold
             if not (reference[b, a] > lower_limit[a] or moving):

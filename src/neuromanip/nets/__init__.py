@@ -12,6 +12,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
         "generalised": ["GeneralisedLayer", "GeneralisedNetwork", "eq10_update"],
         "mlp": ["MLPEnsemble"],
         "rpn": ["ClassifiedRPN", "MultiLayerRPN"],
+        "ml_rpn": ["MLRPN", "MLRPNConfig"],
         "slip_mlp": ["SlipMLP", "train_adam", "train_backprop"],
         "tanh_mlp": ["MLPNetwork"],
     },

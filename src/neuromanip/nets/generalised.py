@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
 import torch
 from torch import Tensor, nn
 
@@ -328,3 +329,29 @@ def eq10_update(net: GeneralisedNetwork, x: Tensor, target: Tensor, learning_rat
     for layer, delta in updates:
         layer.consequents.add_(delta)
     return loss
+
+
+def evaluate_numpy(net: GeneralisedNetwork, x: np.ndarray) -> np.ndarray:
+    """Eq. 1–2 layer after layer in numpy, for inference at small batches (a controller's
+    few wires per event; no autograd): (batch, n_in) float64 -> (batch, n_out). The same
+    piecewise-linear curves as ``forward`` (inputs clamped to each layer's range), summed
+    in another order: equal to it within rounding (tests/test_generalised_net.py)."""
+    out = np.asarray(x, dtype=np.float64)
+    if out.ndim != 2 or out.shape[1] != net.sizes[0]:
+        raise UserError(f"input must have shape (batch, {net.sizes[0]}), got {out.shape}")
+    if bool(np.isnan(out).any()):
+        raise UserError("input contains NaN")
+    for n in range(net.n_layers):
+        layer = net.layer(n)
+        knots = layer.knots.detach().numpy()
+        b = layer.consequents.detach().numpy()  # (in, out, K)
+        y = np.zeros((out.shape[0], b.shape[1]))
+        for i in range(knots.shape[0]):
+            k = knots[i]
+            xi = np.minimum(np.maximum(out[:, i], k[0]), k[-1])
+            seg = np.clip(np.searchsorted(k, xi, side="right") - 1, 0, len(k) - 2)
+            w = (xi - k[seg]) / (k[seg + 1] - k[seg])
+            # Eq. 1: A_{i,s} = 1 − w and A_{i,s+1} = w, the only two non-zero memberships
+            y += (1.0 - w)[:, None] * b[i][:, seg].T + w[:, None] * b[i][:, seg + 1].T
+        out = y
+    return out

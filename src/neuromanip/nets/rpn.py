@@ -42,7 +42,10 @@ Multiple-hidden-layer RPN (Figure 6): one network over [H(x), a(1) … a(8)], wh
 is the class's prototype (its competitive neuron's weights, 2 numbers), two hidden
 sigmoid layers of 8, a sigmoid output; back-propagation through all layers. The output
 layer starts at zero, so every action starts at M = 0.5 in every class; a new class is
-just a new prototype, and the network's existing weights give it a head start.
+just a new prototype, and the network's existing weights give it a head start. This
+seed-literal network collapses on the grasp task (every merit alike, near 0 or 1);
+``nets/ml_rpn.py`` measures why and holds ``MLRPN``, the multiple-hidden-layer RPN that
+learns.
 """
 
 from __future__ import annotations
@@ -176,7 +179,8 @@ class ClassifiedRPN:
 
 
 class MultiLayerRPN:
-    """Figure 6: one network over [H(x) prototype, one-hot action] → M."""
+    """Figure 6 read literally: one network over [H(x) prototype, one-hot action] → M
+    (it collapses; ``ml_rpn.MLRPN`` learns)."""
 
     def __init__(
         self,

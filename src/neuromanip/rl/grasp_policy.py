@@ -19,6 +19,7 @@ import torch
 
 from neuromanip.errors import UserError
 from neuromanip.nets.competitive import CompetitiveLayer
+from neuromanip.nets.ml_rpn import MLRPN, MLRPNConfig
 from neuromanip.nets.rpn import ClassifiedRPN, MultiLayerRPN, RPNConfig
 from neuromanip.rl.config_json import config_from_json
 from neuromanip.rl.kinds import GRASP_POLICY_KIND
@@ -27,7 +28,7 @@ from neuromanip.runs import load_checkpoint, save_checkpoint, to_jsonable
 FEATURES = 2
 """Observation entries the hardness network reads: the scaled (Δt, F_max)."""
 
-RPN = ClassifiedRPN | MultiLayerRPN
+RPN = ClassifiedRPN | MultiLayerRPN | MLRPN
 
 
 class GraspPolicy:
@@ -62,14 +63,17 @@ class GraspPolicy:
 
 
 def save_grasp_policy(path: str | Path, hardness: CompetitiveLayer, rpn: RPN) -> None:
-    """Write the hardness layer and a classified or multiple-hidden-layer RPN as one
-    ``grasp-policy`` checkpoint."""
+    """Write the hardness layer and a classified or multiple-hidden-layer RPN (the
+    seed-literal ``MultiLayerRPN`` or ``MLRPN``) as one ``grasp-policy`` checkpoint."""
     GraspPolicy(hardness, rpn)  # the shapes fit
     tensors = {"hardness.weight": hardness.weight.detach().clone()}
     meta: dict[str, Any] = {"rpn_config": to_jsonable(rpn.config)}
     if isinstance(rpn, ClassifiedRPN):
         meta["rpn"] = "classified"
         tensors["rpn.weight"] = torch.as_tensor(rpn.weight.copy())
+    elif isinstance(rpn, MLRPN):
+        meta["rpn"] = "ml_rpn"
+        tensors.update({f"rpn.ml.{k}": torch.as_tensor(v) for k, v in rpn.state().items()})
     else:
         meta["rpn"] = "multilayer"
         tensors["rpn.prototypes"] = torch.as_tensor(rpn.prototypes.copy())
@@ -79,7 +83,17 @@ def save_grasp_policy(path: str | Path, hardness: CompetitiveLayer, rpn: RPN) ->
     save_checkpoint(path, tensors, meta, kind=GRASP_POLICY_KIND)
 
 
+def _ml_rpn(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: str) -> MLRPN:
+    config = config_from_json(MLRPNConfig, meta["rpn_config"], source=source)
+    state = {k[len("rpn.ml.") :]: v.numpy() for k, v in tensors.items() if k.startswith("rpn.ml.")}
+    net = MLRPN(state["prototypes"], config)
+    net.load_state(state)
+    return net
+
+
 def _rpn(tensors: dict[str, torch.Tensor], meta: dict[str, Any], source: str) -> RPN:
+    if meta["rpn"] == "ml_rpn":
+        return _ml_rpn(tensors, meta, source)
     config = config_from_json(RPNConfig, meta["rpn_config"], source=source)
     if meta["rpn"] == "classified":
         weight = tensors["rpn.weight"].numpy().astype(np.float64)

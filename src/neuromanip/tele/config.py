@@ -16,6 +16,7 @@ import typing
 from typing import TYPE_CHECKING, Literal
 
 from neuromanip.config import Knobs, knob
+from neuromanip.control.pwm.config import MoveScheme
 from neuromanip.errors import UserError
 from neuromanip.tele import protocol as P
 
@@ -241,6 +242,13 @@ class SlaveConfig(Knobs):
         None,
         "SMA-study controller checkpoint (safetensors) for the PWM networks; none: the "
         "controller's physical prior, retuned online",
+    )
+    move_scheme: MoveScheme = knob(  # noqa: RUF009 (a Literal alias, not a call)
+        "timed",
+        "PWM moves of the controller's prior (no --controller-state): 'timed' (the network "
+        "times the whole pulse) or 'onset' (the SMA study's default: wait for each move's "
+        "onset); a glove reference moves all the time, and on the demo wave the onset "
+        "scheme tracked at 18.2 deg RMSE against 10.6 deg timed (PI 15.3)",
     )
     adapter: PWMAdapterConfig = knob(  # noqa: RUF009 (a frozen dataclass is an immutable default)
         PWMAdapterConfig(), "how the reference stream becomes PWM moves (PWMAdapterConfig)"

@@ -90,8 +90,11 @@ class PWMDutyController:
         if state_path is not None:
             config, tensors = load_pwm_state(state_path, control_period_s=period)
         config = dataclasses.replace(config or PWMConfig(), control_period_s=period)
-        if noisy_sensor:  # angles from the camera: control.pwm.NOISY_SENSOR's settings
-            config = with_overrides(config, **NOISY_SENSOR)
+        if noisy_sensor:
+            # Angles from the camera: control.pwm.NOISY_SENSOR's settings, and each picture
+            # is used one control tick after it was taken (tele.feedback), which is the
+            # sensor delay the controller derives its onset lag from.
+            config = with_overrides(config, **NOISY_SENSOR, sensor_delay_s=period)
         self.pwm = PWMController(
             config,
             batch=1,

@@ -5,8 +5,11 @@ the camera (seed 002, section 7: the camera closes the loop), ``--feedback truth
     The pulled joints' simulated angles, exact and without delay.
 
 ``CameraFeedback``
-    ``vision.feedback.CameraAngles``: the hand rendered by the scene's camera, through the
-    image model, segmented, the pulled joints' angles read from the red markers. It runs in
+    ``vision.feedback.CameraAngles``: the hand rendered by the scene's camera and the added
+    views (``views``: by default ``vision.views.DEFAULT_VIEWS``, the side camera), through
+    the image model, segmented, the pulled joints' angles read from the red markers of each
+    view and fused (issue 17: one view alone misses half the readings with the fingers
+    flexed alike; ``views=()`` is the seed's single camera). It runs in
     a process of its own (a camera is a device of its own: its GL context, and its Python
     work does not compete with the server's event loop for the interpreter), on a copy of
     the pose sent over a pipe, so the server never waits for a render:
@@ -49,6 +52,8 @@ from neuromanip.tele.config import check_feedback_kind as check_feedback_kind
 
 FloatArray = NDArray[np.float64]
 FRAME_TIMEOUT_S = 30.0  # the first picture compiles shaders; later ones take milliseconds
+#: The added camera views of the camera feedback by default (``sim.sma.mjcf.VIEWS``).
+DEFAULT_VIEW_NAMES: tuple[str, ...] = ("side_cam",)
 
 
 class TruthFeedback:
@@ -96,13 +101,15 @@ class _PoseView:
         )
 
 
-def _camera_process(conn: Connection, seed: int) -> None:
-    """The camera's own process: open ``CameraAngles``, then answer every pose with the
-    pulled joints' measured angles (NaN where unseen) until told to stop (``None``)."""
+def _camera_process(conn: Connection, seed: int, views: tuple[str, ...]) -> None:
+    """The camera's own process: open ``CameraAngles`` with the added ``views`` (names),
+    then answer every pose with the pulled joints' measured angles (NaN where unseen)
+    until told to stop (``None``)."""
     try:
         from neuromanip.vision.feedback import CameraAngles
+        from neuromanip.vision.views import views_by_name
 
-        camera = CameraAngles(seed=seed)
+        camera = CameraAngles(seed=seed, views=views_by_name(views))
     except BaseException as exc:  # reported to the slave, which falls back to the truth
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
         return
@@ -124,12 +131,23 @@ class CameraFeedback:
 
     mode: str = "camera"
 
-    def __init__(self, hand: SMAHand, *, seed: int = 0, wait: bool = False) -> None:
+    def __init__(
+        self,
+        hand: SMAHand,
+        *,
+        seed: int = 0,
+        wait: bool = False,
+        views: tuple[str, ...] = DEFAULT_VIEW_NAMES,
+    ) -> None:
         self.wait = wait
+        self.views = ("hand_cam", *views)
         ctx = multiprocessing.get_context("spawn")  # no fork of a threaded, GL-using parent
         self._conn, child = ctx.Pipe()
         self._process = ctx.Process(
-            target=_camera_process, args=(child, seed), name="tele-camera", daemon=True
+            target=_camera_process,
+            args=(child, seed, tuple(views)),
+            name="tele-camera",
+            daemon=True,
         )
         self._process.start()
         child.close()
@@ -207,12 +225,20 @@ class CameraFeedback:
 Feedback = TruthFeedback | CameraFeedback
 
 
-def open_feedback(kind: str, hand: SMAHand, *, seed: int = 0, wait: bool = False) -> Feedback:
+def open_feedback(
+    kind: str,
+    hand: SMAHand,
+    *,
+    seed: int = 0,
+    wait: bool = False,
+    views: tuple[str, ...] = DEFAULT_VIEW_NAMES,
+) -> Feedback:
     """The feedback ``kind`` asks for; the truth (saying why in ``status``) when the camera
-    cannot be opened. ``wait``: wait for every picture (``CameraFeedback``)."""
+    cannot be opened. ``wait``: wait for every picture; ``views``: the added camera views
+    (``CameraFeedback``)."""
     if check_feedback_kind(kind) == "truth":
         return TruthFeedback()
     try:
-        return CameraFeedback(hand, seed=seed, wait=wait)
+        return CameraFeedback(hand, seed=seed, wait=wait, views=views)
     except (UserError, RuntimeError, OSError) as exc:
         return TruthFeedback(status=f"truth (camera unavailable: {str(exc).splitlines()[0]})")

@@ -50,6 +50,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.config import Knobs, knob
+from neuromanip.control.pwm.config import MoveScheme, PWMConfig
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
 from neuromanip.sim.sma.mjcf import passive_pose_rad
@@ -150,10 +151,12 @@ def make_controller(
     state_path: str | None = None,
     adapter: PWMAdapterConfig | None = None,
     noisy_sensor: bool = False,
+    move_scheme: MoveScheme = "timed",
 ) -> DutyController:
     """The slave's controller: ``"pwm"``, the seed's two-duty PWM controller (its prior
     networks, or those of an SMA-study checkpoint at ``state_path``; ``noisy_sensor``: with
-    ``control.pwm.NOISY_SENSOR``'s settings, for camera angles), or ``"pi"``, the
+    ``control.pwm.NOISY_SENSOR``'s settings, for camera angles; ``move_scheme``: the
+    prior's PWMConfig.move_scheme, a checkpoint keeps its own), or ``"pi"``, the
     ``PIDutyController`` baseline."""
     if check_controller_kind(kind) == "pi":
         if state_path is not None:
@@ -165,6 +168,7 @@ def make_controller(
         hand,
         control_hz=control_hz,
         adapter=adapter,
+        config=None if state_path is not None else PWMConfig(move_scheme=move_scheme),
         state_path=state_path,
         noisy_sensor=noisy_sensor,
     )
@@ -188,6 +192,7 @@ class SlaveHand:
                 state_path=cfg.controller_state,
                 adapter=cfg.adapter,
                 noisy_sensor=cfg.feedback == "camera",
+                move_scheme=cfg.move_scheme,
             )
         )
         self._warm_up()

@@ -2,7 +2,9 @@
 marker segmentation, joint angles from the markers.
 
 ``estimate_joint_angles(image) -> dict`` takes a picture of the default scene and returns
-the twelve flexion angles (rad) by joint name, ``None`` where a marker is missing.
+the twelve flexion angles (rad) by joint name, ``None`` where a marker is missing;
+``views.HandCameras`` renders the seed's camera and the added ones (``SIDE_VIEW``),
+``angles.fusion.FusedEstimator`` fuses their readings.
 Configs import light: ``vision.image`` (``ImageModel``), ``vision.segment_config``
 (``SegmentConfig``), ``vision.angles.config`` (``EstimatorConfig``).
 """
@@ -11,7 +13,7 @@ import lazy_loader as lazy
 
 __getattr__, __dir__, __all__ = lazy.attach(
     __name__,
-    submodules=["angles", "camera", "feedback", "image", "segment", "segment_config"],
+    submodules=["angles", "camera", "feedback", "image", "segment", "segment_config", "views"],
     submod_attrs={
         "angles": [
             "ESTIMATED_JOINTS",
@@ -37,5 +39,6 @@ __getattr__, __dir__, __all__ = lazy.attach(
         ],
         "segment": ["Blobs", "MarkerSegmenter", "segment_markers"],
         "segment_config": ["SegmentConfig"],
+        "views": ["DEFAULT_VIEWS", "HandCameras", "view_estimators", "views_by_name"],
     },
 )

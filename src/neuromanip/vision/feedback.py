@@ -8,6 +8,9 @@ A controller that closes its loop through ``measure_angles(hand) -> (batch, n_ac
   current pose, through the image model, segmented, and the pulled joints' angles read
   from the markers (``JointAngleEstimator``). A joint the camera cannot see (occluded,
   ambiguous, or a thumb actuator) is NaN: the controller must hold its last estimate.
+  With ``views`` (e.g. ``vision.views.DEFAULT_VIEWS``: the side camera) every view is
+  rendered from the same pose (``HandCameras``) and read by its own calibrated estimator,
+  and the readings are fused (``angles.fusion.FusedEstimator``, ``rule``).
 
 The camera scene holds the undriven joints at ``passive_pose_rad()`` (fingers fanned):
 ``CameraAngles`` sets that pose on the hand it is given, so that picture and estimator
@@ -18,7 +21,9 @@ agree.
 the seed's Sony Handycam through a TV card, PAL video), so a new picture is taken at the
 first control tick at or after each frame time and its angles are given to the controller
 until the next one; a joint not measured in a frame is NaN, which ``run_control`` replaces
-by the last valid measurement (held).
+by the last valid measurement (held). With ``truth_where_seen`` it gives the true angle
+wherever the camera read one (NaN elsewhere): the loop then differs from the truth only by
+the camera's missing readings, not by its angle errors.
 """
 
 from __future__ import annotations
@@ -31,12 +36,11 @@ from numpy.typing import NDArray
 
 from neuromanip.errors import UserError
 from neuromanip.sim.sma.hand import JOINT_NAMES, SMAHand
-from neuromanip.sim.sma.mjcf import SceneConfig
+from neuromanip.sim.sma.mjcf import CameraView, SceneConfig
 from neuromanip.vision.angles.config import EstimatorConfig
-from neuromanip.vision.angles.estimator import JointAngleEstimator
 from neuromanip.vision.angles.result import ESTIMATED_JOINTS
-from neuromanip.vision.camera import HandCamera
 from neuromanip.vision.image import TUNED_SETTINGS, ImageModel
+from neuromanip.vision.views import HandCameras, fused_estimator
 
 FloatArray = NDArray[np.float64]
 MeasureAngles = Callable[[SMAHand], FloatArray]
@@ -48,7 +52,8 @@ def simulator_angles(hand: SMAHand) -> FloatArray:
 
 
 class CameraAngles:
-    """``measure_angles`` through the camera: render, image model, segment, estimate."""
+    """``measure_angles`` through the cameras: render every view, image model, segment,
+    estimate per view, fuse (one view: that view's reading)."""
 
     def __init__(
         self,
@@ -57,12 +62,12 @@ class CameraAngles:
         settings: ImageModel = TUNED_SETTINGS,
         estimator: EstimatorConfig | None = None,
         seed: int = 0,
+        views: tuple[CameraView, ...] = (),
+        rule: str = "agree",
     ) -> None:
-        self.camera = HandCamera(scene)
+        self.camera = HandCameras(scene, views)
         self.settings = settings
-        self.estimator = JointAngleEstimator(
-            self.camera.camera, geometry=self.camera.world.geometry, config=estimator
-        )
+        self.estimator = fused_estimator(self.camera, rule=rule, config=estimator)
         self.rng = np.random.default_rng(seed)
         self.frames = 0
         self.missed = 0
@@ -92,8 +97,8 @@ class CameraAngles:
         columns = self._columns(hand)
         out = np.full((hand.batch, hand.n_actuators), np.nan)
         for b, pose in enumerate(hand.joint_angles_rad):
-            image = self.camera.capture(pose, self.settings, self.rng)
-            angles = self.estimator.estimate(image).angles_rad
+            images = self.camera.capture(pose, self.settings, self.rng)
+            angles = self.estimator.estimate(images).angles_rad
             seen = columns >= 0
             out[b, seen] = angles[columns[seen]]
             self.frames += 1
@@ -119,11 +124,13 @@ class CameraMeasure:
         sensor: CameraAngles,
         *,
         rate_hz: float = 25.0,
+        truth_where_seen: bool = False,
     ) -> None:
         if not (math.isfinite(rate_hz) and 0.0 < rate_hz <= 1000.0):
             raise UserError(f"rate_hz={rate_hz!r}: the camera's frame rate must be in (0, 1000]")
         self.hand = hand
         self.sensor = sensor
+        self.truth_where_seen = truth_where_seen
         self.period_s = 1.0 / rate_hz
         sensor.prepare(hand)
         self.frames = 0
@@ -131,6 +138,8 @@ class CameraMeasure:
         self._start_s: float | None = None
         self._frame = -1
         self._last = np.full((hand.batch, hand.n_actuators), np.nan)
+        #: per (hand, actuator): frames in which the reading was missing
+        self._moving_missing: NDArray[np.int64] | None = None
 
     def __call__(self, angles_true_rad: FloatArray, t_s: float) -> FloatArray:
         """The latest frame's angles (rad, (batch, n_actuators), NaN where unseen)."""
@@ -145,9 +154,29 @@ class CameraMeasure:
         if frame > self._frame:
             self._frame = frame
             self._last = self.sensor(self.hand)
+            if self.truth_where_seen:
+                self._last = np.where(np.isnan(self._last), np.nan, angles_true_rad)
             self.frames += 1
-            self.missing_frames += np.isnan(self._last).sum(axis=0)
+            missing = np.isnan(self._last)
+            self.missing_frames += missing.sum(axis=0)
+            if self._moving_missing is None:
+                self._moving_missing = np.zeros(missing.shape, dtype=np.int64)
+            self._moving_missing += missing
         return self._last.copy()
+
+    def delay_s(self, control_period_s: float) -> float:
+        """The mean age (s) of the reading a controller ticking every ``control_period_s``
+        gets: a picture shows the pose of the tick it is taken at, and is used until the
+        next frame, so (frame period − control period) / 2, 0 when a frame comes every
+        tick (the controller's ``PWMConfig.sensor_delay_s``)."""
+        return max(0.0, self.period_s - control_period_s) / 2.0
+
+    def missing_frames_moving(self, moving: NDArray[np.bool_]) -> int:
+        """Readings missing over the frames on the ``moving`` (batch, n_actuators)
+        actuators only."""
+        if self._moving_missing is None:
+            return 0
+        return int((self._moving_missing * moving).sum())
 
     @property
     def missing_rate(self) -> float:

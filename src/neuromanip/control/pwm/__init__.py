@@ -31,7 +31,28 @@ Hysteresis, and why the hold duty is learned too
     held joint neither creeps nor droops and the next move starts a known distance from its
     edge.
 
-The timing network (the seed's network)
+The onset scheme (``move_scheme="onset"``, the default)
+    A move has three stages. 1: the move duty up (off down) until the observer's z is
+    ``approach_margin`` short of the learned edge (the heating is planned by the observer,
+    not timed by a network). 2: the *approach*, a duty whose steady z is
+    ``approach_drive`` past that edge, until the joint is seen to move (the onset, at z
+    less the onset lag, is the edge the move crossed: the edge network learns it). 3: the
+    rest of the move, at the approach drive past the edge just measured, for as long as
+    the timing network says from (the angle at the onset, the target, u = z − that edge).
+    The ambient moves the edges, and only the edges: the rest is timed from where the wire
+    actually started to transform, so a 10–15 C change costs ~1 deg on the first
+    staircase, not 20. The first move from a cold wire is one more kind of move, learned
+    the same way (``up_from_cold``). Only moves whose onset came in the approach train the
+    timing network (one seen in stage 1 found the edge further off than the margin).
+
+The onset lag (``observer.derived_onset_lag``)
+    When the controller sees the onset, z has moved on since the true onset by the heat of
+    the travel to the threshold (the A_s..A_f width plus the latent heat per degree) and by
+    the observer's heating rate times ``config.onset_delay_s``: the joint's lag, the
+    sensor's ``sensor_delay_s`` and the median filter's delay. A camera sets its delay in
+    ``sensor_delay_s``; ``onset_lag`` = a number overrides the derivation.
+
+The timed scheme (``move_scheme="timed"``, the first design)
     Inputs: the angle at the start, the target angle and u = z − (the edge the move has to
     cross): the distance to the edge, which makes the timing nearly independent of the
     ambient. Outputs: for each of seven kinds of move per actuator — up after an up
@@ -80,6 +101,8 @@ __getattr__, __dir__, __all__ = lazy.attach(
             "N_KINDS",
             "NOISY_SENSOR",
             "UD",
+            "MoveScheme",
+            "onset_delay_s",
             "UU",
             "FloatArray",
             "NetworkKind",
@@ -100,10 +123,18 @@ __getattr__, __dir__, __all__ = lazy.attach(
             "MLPNetwork",
             "build_networks",
             "fit_prior",
+            "multilayer_timing",
+            "onset_seconds_per_rad",
             "parameter_count",
             "prior_edges",
             "prior_timing",
+            "prior_timing_onset",
         ],
-        "observer": ["observer_constants", "observer_update"],
+        "observer": [
+            "derived_onset_lag",
+            "heating_rate",
+            "observer_constants",
+            "observer_update",
+        ],
     },
 )

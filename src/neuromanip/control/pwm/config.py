@@ -21,18 +21,13 @@ DEG = math.pi / 180.0
 
 #: PWMConfig overrides for a controller that reads noisy angles (a camera): the median of
 #: the last 3 readings, and 1 deg (instead of 0.3) before a change counts as the onset of
-#: a move or as creep/droop while holding. Seen later, the onset finds the wire further
-#: past its edge: one more tick of filter delay and 0.7 deg more travel double the time
-#: from the true onset (~50 -> ~100 ms), so onset_lag doubles too (0.015 -> 0.03; of
-#: 0.015, 0.025, 0.03, 0.035, 0.05 the best on seed 0 at 20 C, and better than 0.015 on
-#: seeds 1-2 and at 15 and 25 C). Measured in ``studies.camera_loop`` (README, camera):
-#: with 0.2 deg noise per reading the seed's settings reach 57 deg worst, these 2.2; on
-#: exact angles 0.83 instead of 0.74.
+#: a move or as creep/droop while holding. The onset lag is not set here: it follows from
+#: the observer and the delays (``onset_delay_s``: the median's extra tick, the travel to
+#: the wider threshold, and the sensor's own ``sensor_delay_s``, which a camera sets).
 NOISY_SENSOR: dict[str, float | int] = {
     "reading_median_ticks": 3,
     "onset_deg": 1.0,
     "drift_deg": 1.0,
-    "onset_lag": 0.03,
 }
 
 #: The seven kinds of move, one output of the timing network each (per actuator).
@@ -58,6 +53,7 @@ HEAT_UP, HEAT_DOWN, COOL_UP, COOL_DOWN = range(4)
 N_EDGES = len(EDGE_KINDS)
 
 NetworkKind = Literal["generalised", "mlp"]
+MoveScheme = Literal["onset", "timed"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -114,9 +110,10 @@ class PWMConfig(Knobs):
         "(0 to heat_edge_init)",
     )
     edge_global_share: float = knob(
-        0.0,
+        0.5,
         "share of an edge's measured change applied to that wire's edges at every angle "
-        "(an ambient change shifts all edges by dT_amb/dT_1)",
+        "(an ambient change shifts all edges by dT_amb/dT_1); 0.5: after a 10-15 C step "
+        "the first staircase within 1.1 deg, against 5.8 with 0 (20 -> 35 C, measured)",
         range=(0.0, 1.0),
     )
     hold_fraction: float = knob(
@@ -127,11 +124,46 @@ class PWMConfig(Knobs):
     onset_deg: float = knob(
         0.3, "angle change that marks the onset of a move (deg)", range=(1e-3, 10.0)
     )
-    onset_lag: float = knob(
-        0.015,
-        "z change between the true onset and the tick it is seen (duty units): ~50 ms of "
-        "joint lag at full heating",
+    onset_lag: float | None = knob(
+        None,
+        "z change between the true onset and the tick it is seen (duty units); None: derived "
+        "each onset from the observer's heating rate times onset_delay_s (sensor, filter, "
+        "joint and threshold delays), a number overrides it",
         range=(0.0, 0.2),
+    )
+    sensor_delay_s: float = knob(
+        0.0,
+        "measurement delay of the angle sensor (s): 0 for exact angles; a camera sets its "
+        "frame-to-angle latency (see onset_delay_s)",
+        range=(0.0, 1.0),
+    )
+    joint_lag_s: float = knob(
+        0.01,
+        "mechanical lag of the joint behind the wire (s): a stiff tendon line, the first "
+        "0.3 deg within one 1 kHz-model step of 10 ms (measured on the simulated hand's "
+        "slow onsets)",
+        range=(0.0, 1.0),
+    )
+    move_scheme: MoveScheme = knob(  # noqa: RUF009 (a Literal alias, not a call)
+        "onset",
+        "'onset': heat (cool) at the move duty until the observer is approach_margin from the "
+        "learned edge, approach at approach_drive until the joint starts to move, then the "
+        "network times the rest from there; 'timed': the network times the whole pulse from "
+        "the start (the first design)",
+    )
+    approach_margin: float = knob(
+        0.12,
+        "onset scheme: distance from the learned edge at which the fast heating (cooling) "
+        "stops (duty units): 20 K at 164 K per duty, more than a 15 C ambient step moves the "
+        "edge (measured: 0.08 let 20 -> 35 C overshoot 5.8 deg, 0.12 1.1 deg)",
+        range=(0.0, 1.0),
+    )
+    approach_drive: float = knob(
+        0.15,
+        "onset scheme: the approach and the rest of the move head for the edge + this "
+        "(duty units; up; the edge - this down): ~40 deg/s of transformation at the edge "
+        "((A_f - A_s)/164 K + latent 0.18 per 105 deg), 1 deg of travel in 25 ms",
+        range=(0.01, 1.0),
     )
     normalise_by_drive: bool = knob(
         True,
@@ -194,6 +226,38 @@ class PWMConfig(Knobs):
         "moment arm is 115 deg, less the tendon and wire stretch (measured 105)",
         range=(1.0, 360.0),
     )
+    timing_hidden: int = knob(
+        0,
+        "hidden generalised neurons of the timing network: 0 = one generalised layer (3 "
+        "inputs -> outputs), n = the seed's multi-layer network of Figs. 7 and 10 (3 -> n "
+        "-> outputs, trained by Eq. 9-10)",
+        range=(0, 256),
+    )
+    multilayer_learning_rate: float = knob(
+        0.01,
+        "p of Eq. 9-10 for the multi-layer timing network (timing_hidden > 0): on the 20 C "
+        "staircase 0.2 and 0.05 diverged, 0.01 converged",
+        range=(0.0, 0.33),
+    )
+    physical_prior: bool = knob(
+        True,
+        "start the networks from the physical prior (networks.prior_timing); False: the "
+        "timing consequents start at zero (an ablation)",
+    )
+    observer: bool = knob(
+        True,
+        "the thermal observer; False (an ablation): z is the steady state of the duty "
+        "applied, D/(1 - r xi), no thermal memory and no latent heat",
+    )
+    learn_edges: bool = knob(
+        True, "retune the edge network; False (an ablation): the edges stay at their prior"
+    )
+    transformation_width: float = knob(
+        0.061,
+        "onset scheme prior: A_f - A_s over the hot wire's rise per duty (duty units); "
+        "Dynalloy HT 98 - 88 C over 164 K",
+        range=(0.0, 1.0),
+    )
     network: NetworkKind = knob(  # noqa: RUF009 (a Literal alias, not a call)
         "generalised", "'generalised' (Eq. 1-10) or 'mlp' (the plain-MLP baseline)"
     )
@@ -211,3 +275,22 @@ class PWMConfig(Knobs):
             if not (isinstance(value, int) and value >= 2):
                 raise UserError(f"{owner}: {name}={value!r} must be an integer of at least 2")
         check_range(owner, "cool_edge_init", self.cool_edge_init, 0.0, self.heat_edge_init)
+        if self.timing_hidden and self.network != "generalised":
+            raise UserError(
+                f"{owner}: timing_hidden={self.timing_hidden!r} needs network='generalised' "
+                f"(got {self.network!r}); the MLP sets its size by mlp_hidden"
+            )
+
+
+def onset_delay_s(config: PWMConfig) -> float:
+    """Time from a move's true onset to the tick the controller sees it (s): the joint's
+    lag behind the wire (``joint_lag_s``), the sensor's measurement delay
+    (``sensor_delay_s``), the median filter's delay ((k - 1)/2 control periods of
+    ``reading_median_ticks`` = k). (The travel to the onset threshold itself counts in z,
+    not in time: ``observer.derived_onset_lag``.)
+
+    A camera calls it with its own delay: ``onset_delay_s(replace(cfg, sensor_delay_s=d))``,
+    or sets ``PWMConfig.sensor_delay_s`` and lets the controller derive the lag itself.
+    """
+    median_s = 0.5 * (config.reading_median_ticks - 1) * config.control_period_s
+    return config.joint_lag_s + config.sensor_delay_s + median_s

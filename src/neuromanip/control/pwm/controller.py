@@ -39,7 +39,7 @@ from neuromanip.control.pwm.config import (
 )
 from neuromanip.control.pwm.learning import Rule, shift_edges, train_edges, train_timing
 from neuromanip.control.pwm.networks import build_networks, timing_bounds
-from neuromanip.control.pwm.observer import clip01, observer_args
+from neuromanip.control.pwm.observer import clip01, derived_onset_lag, observer_args
 from neuromanip.control.pwm_kernels import (
     HOLD_EVENT,
     ONSET,
@@ -47,6 +47,16 @@ from neuromanip.control.pwm_kernels import (
     tick_duty,
     tick_masks,
 )
+from neuromanip.nets.generalised import GeneralisedNetwork, evaluate_numpy
+
+
+def _evaluate(net: nn.Module, x: FloatArray) -> FloatArray:
+    """A network's outputs at ``x`` (numpy in, numpy out): generalised networks in numpy
+    (``nets.generalised.evaluate_numpy``, the few wires of an event), others by torch."""
+    if isinstance(net, GeneralisedNetwork):
+        return evaluate_numpy(net, x)
+    with torch.no_grad():
+        return np.asarray(net(torch.as_tensor(x)).numpy())
 
 
 class PWMController:
@@ -152,6 +162,13 @@ class PWMController:
         self.corrections = np.zeros(shape, dtype=np.int64)
         self.hold_events = np.zeros(shape, dtype=np.int64)
         self.network_evaluations = 0
+        # onset scheme: stage 0 none/timed, 1 fast to the edge, 2 approach, 3 rest of move
+        self.stage = np.zeros(shape, dtype=np.int64)
+        self.move_duty_now = np.zeros(shape)  # the duty of the running pulse (per wire)
+        self.approach_z = np.zeros(shape)  # z where stage 1 ends
+        self.approach_duty = np.zeros(shape)  # stage 2's duty
+        self.onset_angle_rad = np.zeros(shape)  # the angle when the onset was seen
+        self.onset_stage = np.zeros(shape, dtype=np.int64)  # the stage it was seen in
 
     # -------------------------------------------------------------- evaluation helpers
     def _martensite_estimate(self, angle_rad: FloatArray) -> FloatArray:
@@ -191,10 +208,19 @@ class PWMController:
     def _edges_at(
         self, b: NDArray[np.int64], a: NDArray[np.int64], angle: FloatArray
     ) -> FloatArray:
-        x = torch.as_tensor(np.stack([angle, np.zeros_like(angle)], axis=1))
-        with torch.no_grad():
-            out = self.edge_network(x).numpy().reshape(len(a), self.n_actuators, N_EDGES)
+        x = np.stack([angle, np.zeros_like(angle)], axis=1)
+        out = _evaluate(self.edge_network, x).reshape(len(a), self.n_actuators, N_EDGES)
         return out[np.arange(len(a)), a]
+
+    def _approach_duty(
+        self, direction: NDArray[np.int64], edge: FloatArray, angle: FloatArray
+    ) -> FloatArray:
+        """The duty whose steady z is ``approach_drive`` past ``edge`` in the move's
+        direction (duty units; within [0, move_duty])."""
+        cfg = self.config
+        z_aim = edge + direction * cfg.approach_drive
+        duty = z_aim * (1.0 - cfg.resistance_drop * self._martensite_estimate(angle))
+        return np.clip(duty, 0.0, cfg.move_duty)
 
     def _net_drive(self, up: NDArray[np.bool_], angle: FloatArray, edge: FloatArray) -> FloatArray:
         """Net heating (up) or cooling (down) drive at the edge, duty units; 1 when the
@@ -232,16 +258,26 @@ class PWMController:
         edges = self._edges_at(b, a, theta)
         edge = np.where(kind == COLD, HEAT_DOWN, self._edge_of(kind, arrival))
         drive = self.z[b, a] - edges[np.arange(len(b)), edge]
-        x = torch.as_tensor(np.stack([theta, ref, drive], axis=1))
-        with torch.no_grad():
-            out = self.timing_network(x).numpy()
-        self.network_evaluations += len(b)
-        rate = self._net_drive(up, theta, edges[np.arange(len(b)), edge])
-        self.start_rate[b, a] = rate
-        pulse = np.clip(
-            out[np.arange(len(b)), a * N_KINDS + kind] / rate, 0.0, self.config.max_move_s
-        )
         direction = np.where(up, 1, -1)
+        self.move_duty_now[b, a] = np.where(up, self.config.move_duty, 0.0)
+        self.stage[b, a] = 0
+        if self.config.move_scheme == "onset" and not correction:
+            # the onset scheme: fast to approach_margin before the learned edge, then the
+            # approach until the joint moves; the network times the rest from there (step 4)
+            e = edges[np.arange(len(b)), edge]
+            self.stage[b, a] = 1
+            self.approach_z[b, a] = e - direction * self.config.approach_margin
+            self.approach_duty[b, a] = self._approach_duty(direction, e, theta)
+            pulse = np.full(len(b), self.config.max_move_s)
+            self.start_rate[b, a] = 1.0
+        else:
+            out = _evaluate(self.timing_network, np.stack([theta, ref, drive], axis=1))
+            self.network_evaluations += len(b)
+            rate = self._net_drive(up, theta, edges[np.arange(len(b)), edge])
+            self.start_rate[b, a] = rate
+            pulse = np.clip(
+                out[np.arange(len(b)), a * N_KINDS + kind] / rate, 0.0, self.config.max_move_s
+            )
         self.kind[b, a], self.direction[b, a] = kind, direction
         self.aim_rad[b, a] = ref
         self.remaining_s[b, a] = pulse
@@ -256,7 +292,11 @@ class PWMController:
         self.moves[b, a] += 1
         self.corrections[b, a] += int(correction)
         # the hold after this move: the window of the arrival direction at the reference
-        self.hold_duty[b, a] = self._hold_for(b, a, ref, direction)
+        # (the onset scheme sets it at the onset, from the edges learned there)
+        timed = self.stage[b, a] == 0
+        if timed.any():
+            bt, at = b[timed], a[timed]
+            self.hold_duty[bt, at] = self._hold_for(bt, at, ref[timed], direction[timed])
         self.arrival[b, a] = direction
 
     def set_reference(self, reference_rad: ArrayLike, angles_rad: FloatArray) -> None:
@@ -287,18 +327,34 @@ class PWMController:
         self.settled_angle_rad[b, a] = angles[b, a]
         if not self.learning or len(b) == 0:
             return
+        stage = self.stage[b, a]
+        if stage.any():
+            # an onset-gated move teaches the timing only when its onset came during the
+            # approach: one that never saw it, or saw it in the fast stage (the edge was
+            # further off than approach_margin), says nothing of the rest at the approach
+            keep = (stage == 0) | ((stage == 3) & (self.onset_stage[b, a] == 2))
+            b, a, stage = b[keep], a[keep], stage[keep]
         col = a * N_KINDS + self.kind[b, a]
-        drive = self.start_drive[b, a]
-        pulse = self.pulse_s[b, a] * self.start_rate[b, a]  # the output: pulse x net drive
-        replanned = np.isfinite(self.onset_drive[b, a])
+        gated = stage == 3  # the onset scheme: (onset angle, achieved, u) -> the rest
+        start = np.where(gated, self.onset_angle_rad[b, a], self.start_angle_rad[b, a])
+        drive = np.where(gated, self.onset_drive[b, a], self.start_drive[b, a])
+        pulse = np.where(
+            gated,
+            self.pulse_s[b, a] - self.onset_pulse_s[b, a],
+            self.pulse_s[b, a] * self.start_rate[b, a],  # the output: pulse x net drive
+        )
+        replanned = np.isfinite(self.onset_drive[b, a]) & ~gated
         if replanned.any():
             br, ar = b[replanned], a[replanned]
             rest = (self.pulse_s[br, ar] - self.onset_pulse_s[br, ar]) * self.onset_rate[br, ar]
             b, a = np.concatenate([b, br]), np.concatenate([a, ar])
             col = np.concatenate([col, col[replanned]])
+            start = np.concatenate([start, self.start_angle_rad[br, ar]])
             drive = np.concatenate([drive, self.onset_drive[br, ar]])
             pulse = np.concatenate([pulse, rest])
-        x = torch.as_tensor(np.stack([self.start_angle_rad[b, a], angles[b, a], drive], axis=1))
+        if len(b) == 0:
+            return
+        x = torch.as_tensor(np.stack([start, angles[b, a], drive], axis=1))
         train_timing(
             self.timing_network,
             x,
@@ -313,7 +369,9 @@ class PWMController:
         cfg = self.config
         if self.rule == "sgd":
             return cfg.mlp_learning_rate
-        return cfg.edge_learning_rate if edges else cfg.learning_rate
+        if edges:
+            return cfg.edge_learning_rate
+        return cfg.multilayer_learning_rate if cfg.timing_hidden else cfg.learning_rate
 
     def _learn_edges(
         self,
@@ -324,8 +382,9 @@ class PWMController:
         value: FloatArray,
     ) -> None:
         """Train the edge network: ``value`` for edge ``edge`` at ``angle``; the other three
-        edges move by ``edge_common_mode`` of the same change (``learning.train_edges``)."""
-        if not self.learning or len(b) == 0:
+        edges move by ``edge_common_mode`` of the same change (``learning.train_edges``);
+        not with ``learn_edges=False``."""
+        if not (self.learning and self.config.learn_edges) or len(b) == 0:
             return
         train_edges(
             self.edge_network,
@@ -343,6 +402,58 @@ class PWMController:
     def _shift_edges(self, shift: FloatArray) -> None:
         """Add ``shift`` (duty units, one per edge-network output) at every angle."""
         shift_edges(self.edge_network, shift)
+
+    def _onset(self, onset: NDArray[np.bool_], angles: FloatArray) -> None:
+        """Step 4: the joint started to move; z then, less the lag since the true onset
+        (``observer.derived_onset_lag``), is the edge the move crossed: train the edge
+        network. The onset scheme then asks the timing network for the rest of the move
+        from here (u = z − that edge) at the approach drive past the measured edge; the
+        timed scheme with ``replan_at_onset`` re-plans the rest of its pulse."""
+        cfg = self.config
+        b, a = np.nonzero(onset)
+        kind = self.kind[b, a]
+        direction = self.direction[b, a]
+        theta, z = angles[b, a], self.z[b, a]
+        edge = np.where(kind == COLD, HEAT_DOWN, self._edge_of(kind, self.start_arrival[b, a]))
+        travel = theta - self.start_angle_rad[b, a]
+        lag = derived_onset_lag(cfg, z, self.move_duty_now[b, a], theta, travel)
+        value = z - lag * direction
+        self._learn_edges(b, a, self.start_angle_rad[b, a], edge, value)
+        self.onset_seen[b, a] = True
+        gated = self.stage[b, a] > 0
+        if gated.any():
+            bg, ag, kg, dg = b[gated], a[gated], kind[gated], direction[gated]
+            e_now, th = value[gated], theta[gated]
+            drive = z[gated] - e_now
+            x = np.stack([th, self.aim_rad[bg, ag], drive], axis=1)
+            out = _evaluate(self.timing_network, x)
+            self.network_evaluations += len(bg)
+            rest = out[np.arange(len(bg)), ag * N_KINDS + kg]
+            self.onset_stage[bg, ag] = self.stage[bg, ag]
+            self.stage[bg, ag] = 3
+            self.move_duty_now[bg, ag] = self._approach_duty(dg, e_now, th)
+            self.remaining_s[bg, ag] = np.clip(rest, 0.0, cfg.max_move_s)
+            self.onset_drive[bg, ag] = drive
+            self.onset_pulse_s[bg, ag] = self.pulse_s[bg, ag]
+            self.onset_angle_rad[bg, ag] = th
+            # the hold after the move, from the edges just learned
+            self.hold_duty[bg, ag] = self._hold_for(bg, ag, self.reference_rad[bg, ag], dg)
+        if cfg.replan_at_onset and (~gated).any():
+            b, a, kind, edge = b[~gated], a[~gated], kind[~gated], edge[~gated]
+            # the wire is at its edge now: the rest of the pulse from u measured here
+            theta0 = self.start_angle_rad[b, a]
+            edge_now = self._edges_at(b, a, theta0)[np.arange(len(b)), edge]
+            drive = self.z[b, a] - edge_now
+            x = np.stack([theta0, self.aim_rad[b, a], drive], axis=1)
+            out = _evaluate(self.timing_network, x)
+            self.network_evaluations += len(b)
+            up = self.direction[b, a] > 0
+            rate = self._net_drive(up, theta0, edge_now)
+            rest = out[np.arange(len(b)), a * N_KINDS + kind] / rate
+            self.onset_rate[b, a] = rate
+            self.remaining_s[b, a] = np.clip(rest, 0.0, cfg.max_move_s)
+            self.onset_drive[b, a] = drive
+            self.onset_pulse_s[b, a] = self.pulse_s[b, a]
 
     # -------------------------------------------------------------- the control law
     def step(self, angles_rad: FloatArray) -> FloatArray:
@@ -410,28 +521,7 @@ class PWMController:
                 onset &= ~need
         # 4. onset of motion: z there is the edge the move crossed
         if onset.any() if cfg.max_corrections else flags & ONSET:
-            b, a = np.nonzero(onset)
-            kind = self.kind[b, a]
-            edge = np.where(kind == COLD, HEAT_DOWN, self._edge_of(kind, self.start_arrival[b, a]))
-            value = self.z[b, a] - cfg.onset_lag * self.direction[b, a]
-            self._learn_edges(b, a, self.start_angle_rad[b, a], edge, value)
-            self.onset_seen[b, a] = True
-            if cfg.replan_at_onset:
-                # the wire is at its edge now: the rest of the pulse from u measured here
-                theta0 = self.start_angle_rad[b, a]
-                drive = self.z[b, a] - self._edges_at(b, a, theta0)[np.arange(len(b)), edge]
-                x = torch.as_tensor(np.stack([theta0, self.aim_rad[b, a], drive], axis=1))
-                with torch.no_grad():
-                    out = self.timing_network(x).numpy()
-                self.network_evaluations += len(b)
-                up = self.direction[b, a] > 0
-                edge_now = self._edges_at(b, a, theta0)[np.arange(len(b)), edge]
-                rate = self._net_drive(up, theta0, edge_now)
-                rest = out[np.arange(len(b)), a * N_KINDS + kind] / rate
-                self.onset_rate[b, a] = rate
-                self.remaining_s[b, a] = np.clip(rest, 0.0, cfg.max_move_s)
-                self.onset_drive[b, a] = drive
-                self.onset_pulse_s[b, a] = self.pulse_s[b, a]
+            self._onset(onset, angles)
         # 5. duty: move duty (up) or off (down) for the pulse, the hold duty after it;
         # 6. bookkeeping of the pulse and the thermal observer (in place)
         duty = tick_duty(
@@ -446,7 +536,10 @@ class PWMController:
             self.z,
             self.prev_angle_rad,
             cfg.control_period_s,
-            cfg.move_duty,
+            self.move_duty_now,
+            self.stage,
+            self.approach_z,
+            self.approach_duty,
             *self._observer,
         )
         return duty

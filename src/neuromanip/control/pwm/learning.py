@@ -40,6 +40,17 @@ def train_columns(
     """
     if rule == "eq10":
         assert isinstance(net, GeneralisedNetwork)
+        if net.n_layers == 1:
+            # one layer: Eq. 10 with the memberships computed once (the same update as
+            # eq10_update towards pred + w (targets - pred), one forward pass fewer)
+            layer = net.layer(0)
+            with torch.no_grad():
+                a = layer.memberships(x)
+                pred = torch.einsum("bit,ijt->bj", a, layer.consequents)
+                h = weights * (targets - pred)  # Eq. 5: the (weighted) output error
+                # Eq. 10: B <- B + 2 p h_j A_{i,t}(X_i), summed over the batch
+                layer.consequents.add_(2.0 * learning_rate * torch.einsum("bj,bit->ijt", h, a))
+            return
         with torch.no_grad():
             pred = net(x)
         eq10_update(net, x, pred + weights * (targets - pred), learning_rate)
@@ -111,16 +122,16 @@ def train_edges(
     rows = torch.arange(len(a))
     col = torch.as_tensor(a * N_EDGES + edge)
     counts = np.bincount(a, minlength=n_actuators)
+    with torch.no_grad():
+        pred = net(x)
     if global_share > 0.0:
         # an ambient change moves every edge of a wire alike: that share of the mean
         # measured change shifts the actuator's edges at all angles first
-        with torch.no_grad():
-            change = (torch.as_tensor(value) - net(x)[rows, col]).numpy()
+        change = (torch.as_tensor(value) - pred[rows, col]).numpy()
         mean = np.bincount(a, weights=change, minlength=n_actuators)
-        shift = global_share * mean / np.maximum(counts, 1)
-        shift_edges(net, np.repeat(shift, N_EDGES))
-    with torch.no_grad():
-        pred = net(x)
+        shift = np.repeat(global_share * mean / np.maximum(counts, 1), N_EDGES)
+        shift_edges(net, shift)
+        pred = pred + torch.as_tensor(shift)[None, :]  # every output moved by its shift
     change_t = torch.as_tensor(value) - pred[rows, col]
     targets = pred.clone()
     weights = torch.zeros(len(a), n_out, dtype=torch.float64)

@@ -78,6 +78,62 @@ def prior_timing(cfg: PWMConfig, n_actuators: int) -> GeneralisedNetwork:
     return net
 
 
+def onset_seconds_per_rad(cfg: PWMConfig) -> float:
+    """The onset scheme's prior speed: seconds per rad of the rest of a move at the approach
+    drive. Heat arrives at approach_drive/τ (duty units per s) and a full transformation
+    (transformation_span_deg) takes the A_s..A_f width plus the latent heat (duty units)."""
+    z_per_rad = (cfg.transformation_width + cfg.latent_duty) / (cfg.transformation_span_deg * DEG)
+    return z_per_rad * cfg.time_constant_s / cfg.approach_drive
+
+
+def prior_timing_onset(cfg: PWMConfig, n_actuators: int) -> GeneralisedNetwork:
+    """The one-layer timing network of the onset scheme with its prior: the rest of a move
+    from the angle at its onset to the target takes |target − onset angle| ×
+    ``onset_seconds_per_rad`` at the approach drive (flat in u)."""
+    low, high = timing_bounds(cfg)
+    net = GeneralisedNetwork(
+        (3, N_KINDS * n_actuators),
+        input_low=list(low),
+        input_high=list(high),
+        knots=cfg.angle_knots,
+        seed=cfg.seed,
+    )
+    layer = net.layer(0)
+    kn = layer.knots
+    rate = onset_seconds_per_rad(cfg)
+    with torch.no_grad():
+        b = torch.zeros_like(layer.consequents)
+        if cfg.physical_prior:
+            for kind in range(N_KINDS):
+                d = 1.0 if kind in (UU, UD, COLD, CU) else -1.0
+                cols = [a * N_KINDS + kind for a in range(n_actuators)]
+                b[0, cols, :] = -d * rate * kn[0]
+                b[1, cols, :] = d * rate * kn[1]
+        layer.consequents.copy_(b)
+    return net
+
+
+def multilayer_timing(
+    cfg: PWMConfig, n_actuators: int, prior: nn.Module, *, fit: bool = True
+) -> GeneralisedNetwork:
+    """The seed's multi-layer generalised network (Figs. 7 and 10: 3 inputs ->
+    ``timing_hidden`` generalised neurons -> the outputs), fitted to the one-layer prior's
+    function by Adam when ``physical_prior`` and ``fit`` (else its seeded start)."""
+    low, high = timing_bounds(cfg)
+    net = GeneralisedNetwork(
+        (3, cfg.timing_hidden, N_KINDS * n_actuators),
+        input_low=list(low),
+        input_high=list(high),
+        knots=(cfg.angle_knots, 7),
+        out_low=0.0,
+        out_high=1.0,
+        seed=cfg.seed,
+    )
+    if cfg.physical_prior and fit:
+        fit_prior(net, prior, low, high, cfg.seed)
+    return net
+
+
 def prior_edges(cfg: PWMConfig, n_actuators: int) -> GeneralisedNetwork:
     """The generalised edge network at the initial edges (flat in the angle)."""
     net = GeneralisedNetwork(
@@ -120,9 +176,17 @@ def build_networks(
     cfg: PWMConfig, n_actuators: int, *, fit_mlp_prior: bool = True
 ) -> tuple[nn.Module, nn.Module]:
     """(timing, edges) networks of ``cfg.network``, both starting from the prior;
-    ``fit_mlp_prior=False`` leaves the MLP baseline's networks at their random start."""
-    timing, edges = prior_timing(cfg, n_actuators), prior_edges(cfg, n_actuators)
+    ``fit_mlp_prior=False`` leaves the MLP baseline's and the multi-layer timing network
+    at their seeded start (for networks loaded next)."""
+    onset = cfg.move_scheme == "onset"
+    timing = prior_timing_onset(cfg, n_actuators) if onset else prior_timing(cfg, n_actuators)
+    if not onset and not cfg.physical_prior:
+        with torch.no_grad():
+            timing.layer(0).consequents.zero_()
+    edges = prior_edges(cfg, n_actuators)
     if cfg.network == "generalised":
+        if cfg.timing_hidden:
+            return multilayer_timing(cfg, n_actuators, timing, fit=fit_mlp_prior), edges
         return timing, edges
     # the MLP baseline starts from the same prior function, fitted by Adam
     timing_low, timing_high = timing_bounds(cfg)

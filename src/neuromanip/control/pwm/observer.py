@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from neuromanip.control.pwm.config import DEG, FloatArray, PWMConfig
+from neuromanip.control.pwm.config import DEG, FloatArray, PWMConfig, onset_delay_s
 from neuromanip.control.pwm_kernels import observer_array
 
 if TYPE_CHECKING:
@@ -63,7 +63,43 @@ def observer_update(
 
 
 def observer_args(config: PWMConfig) -> tuple[float, float, float, float]:
-    """(α = 1 − e^{−Δt/τ}, r, κ, θ_span rad): the observer's constants of ``config``."""
-    alpha = 1.0 - math.exp(-config.control_period_s / config.time_constant_s)
+    """(α = 1 − e^{−Δt/τ}, r, κ, θ_span rad): the observer's constants of ``config``;
+    with ``observer=False`` (the ablation) α = 1 and κ = 0: z is the steady state of the
+    duty applied."""
     span = config.transformation_span_deg * DEG
+    if not config.observer:
+        return 1.0, config.resistance_drop, 0.0, span
+    alpha = 1.0 - math.exp(-config.control_period_s / config.time_constant_s)
     return alpha, config.resistance_drop, config.latent_duty, span
+
+
+def heating_rate(
+    config: PWMConfig, z: FloatArray, duty: FloatArray, angle_rad: FloatArray
+) -> FloatArray:
+    """The observer's dz/dt (duty units per s) at ``z`` under ``duty``: (D/(1 − r ξ̂) − z)/τ
+    (the heat balance of the first-order lag above, before the latent heat)."""
+    xi = 1.0 - clip01(np.asarray(angle_rad) / (config.transformation_span_deg * DEG))
+    heating = np.asarray(duty) / (1.0 - config.resistance_drop * xi)
+    return (heating - np.asarray(z)) / config.time_constant_s
+
+
+def derived_onset_lag(
+    config: PWMConfig,
+    z: FloatArray,
+    duty: FloatArray,
+    angle_rad: FloatArray,
+    travel_rad: FloatArray | float = 0.0,
+) -> FloatArray:
+    """How far z has moved since the true onset when the controller sees it (duty units,
+    ≥ 0): the heat for the ``travel_rad`` the joint moved to the onset threshold (the
+    transformation width plus the latent heat per ``transformation_span_deg``), plus
+    |dz/dt| of the observer (``heating_rate``) times ``onset_delay_s`` (the joint's lag,
+    the sensor's delay, the median filter's). With ``config.onset_lag`` set, that number."""
+    if config.onset_lag is not None:
+        return np.full(np.shape(z), config.onset_lag)
+    z_per_rad = (config.transformation_width + config.latent_duty) / (
+        config.transformation_span_deg * DEG
+    )
+    travel = np.abs(np.asarray(travel_rad, dtype=np.float64)) * z_per_rad
+    delay = np.abs(heating_rate(config, z, duty, angle_rad)) * onset_delay_s(config)
+    return travel + delay

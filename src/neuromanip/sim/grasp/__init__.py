@@ -1,5 +1,6 @@
 """The grasp hand of Matsuoka 1995 in MuJoCo: its configuration, model, objects, sensors
-and the signal processing of its readings (exports load on first use)."""
+(with the shear rows across the slip direction) and the signal processing of its
+readings (exports load on first use)."""
 
 import lazy_loader as lazy
 
@@ -23,6 +24,7 @@ __getattr__, __dir__, __all__ = lazy.attach(
             "ObjectSpec",
             "direct_solref",
         ],
+        "shear": ["finger_forces_n", "flamant_fraction", "row_edges_m", "row_loads_n"],
         "signals": [
             "CurlFeatures",
             "RawTrace",

@@ -24,6 +24,16 @@ converter, as in Interlink's FSR 400 integration guide, so the voltage is linear
        clipped to 0–127 (saturation at the full-scale force ``full_scale_n``).
     The full scale, 10 N, and the turn-on, 0.1 N, are the FSR 402's rated range.
 
+Shear rows (``sim.grasp.shear``; values the seed leaves open, sourced here, one place)
+    Each of the three fingers also carries ``shear_rows`` = 3 rows of force sensors across
+    the slip direction (section 2.2: "multiple rows of pressure sensors perpendicular to
+    the direction of slip"; three because the slip network has six inputs, three rows ×
+    two time steps), ``shear_row_pitch_m`` = 5 mm apart: the active-area diameter of
+    Interlink's FSR 400 (5.08 mm), the smallest FSR of the seed's era, so the three rows
+    span 15 mm of the 18 mm thick finger; under an elastomer skin of
+    ``skin_thickness_m`` = 1 mm, about the epidermis of a human fingertip (0.8–1 mm).
+    Each row is read like a taxel (turn-on, 7 bits, noise).
+
 Potentiometer
     counts = round(255 · L / L_range + σ_p n), clipped to 0–255, where L is the motor's cable
     travel from the open position (m) and L_range its full travel; read at the sample
@@ -38,6 +48,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from neuromanip.config import Knobs, check_range, knob
+from neuromanip.errors import UserError
 
 N_SENSORS = 36
 """Force sensors in all (seed: "four motors and 36 sensors")."""
@@ -65,6 +76,9 @@ SENSOR_NAMES: tuple[str, ...] = (
     )
     + PALM_NAMES
 )
+
+MAX_PAD_SPAN_M = 0.03
+"""The shear rows must fit on a finger's object-facing pad (the finger is 18 mm thick)."""
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
@@ -94,9 +108,31 @@ class TactileConfig(Knobs):
         range=(1, 1000),
     )
 
+    shear_rows: int = knob(
+        3, "sensor rows per finger pad across the slip direction (section 2.2)", range=(1, 64)
+    )
+    shear_row_pitch_m: float = knob(
+        0.005,
+        "distance between adjacent shear rows (m): an FSR 400's 5 mm active diameter",
+        range=(1e-4, 0.03),
+    )
+    skin_thickness_m: float = knob(
+        0.001,
+        "elastomer skin over the shear rows (m), about a human fingertip's epidermis",
+        range=(1e-5, 0.02),
+    )
+
     def check(self) -> None:
-        """The turn-on force lies between 0 and half the full scale."""
+        """The turn-on force lies between 0 and half the full scale; the shear rows fit on
+        a finger's pad (rows × pitch at most 30 mm)."""
         check_range("TactileConfig", "turn_on_n", self.turn_on_n, 0.0, self.full_scale_n / 2)
+        span_m = self.shear_rows * self.shear_row_pitch_m
+        if span_m > MAX_PAD_SPAN_M:
+            raise UserError(
+                f"TactileConfig: shear_rows={self.shear_rows} × shear_row_pitch_m="
+                f"{self.shear_row_pitch_m!r} spans {span_m * 1000:.1f} mm; the rows must fit "
+                f"on a finger pad (at most {MAX_PAD_SPAN_M * 1000:.0f} mm)"
+            )
 
 
 def force_counts(

@@ -6,6 +6,27 @@ and camera of ``neuromanip.sim.sma.geometry`` (whose names stay importable from 
 is only ever posed kinematically (``qpos`` set, ``mj_kinematics``), never stepped: the SMA
 physics lives in ``neuromanip.sim.sma.hand``.
 
+Cameras
+    ``hand_cam`` is the seed's single view (``SceneConfig``'s view knobs). Further views
+    (``CameraView``, e.g. ``SIDE_VIEW``) are added as MJCF cameras of their own, named by
+    ``CameraView.name``; each is a 160 x 120 camera of the same scene, calibrated like the
+    first from the compiled model. ``SIDE_VIEW``, the second camera of the fused
+    measurement: 0.42 m from the fingers' centre like the seed's, but low in front of the
+    palm on the little finger's side (azimuth -60 deg, elevation -40 deg: 20 deg further
+    round towards the palm and 35 deg lower than ``hand_cam``), looking up at the fingers
+    as they curl towards it, with a 23.1 deg lens so that their whole reach fits the frame
+    (markers ~3.5 px in radius, as in the seed's view). Where the seed's view sees adjacent
+    fingers flexed alike one behind the other (their markers merge), this one sees many of
+    them apart. It looks in through the green box's open
+    side from below, where the bottom wall's front edge would hide the thumb and the
+    knuckles: a window is cut there for it (``box_window``; modelled by not drawing the
+    box's walls in its picture, whose background is then black, not dark green; neither
+    is red). It was chosen among
+    azimuths every 20 deg, elevations every 20 deg and distances 0.14 / 0.28 / 0.42 m by
+    the measured fraction of moving joints missing in both views over closed-loop poses,
+    and by its own angle accuracy (closer, wider lenses make smaller markers: at 0.14 m
+    with a 67 deg lens the view's median error was 0.56 deg against 0.39 deg here).
+
 Rendering cost
     MuJoCo's default sphere and capsule meshes (28 slices, 16 stacks) make software GL
     (llvmpipe) five times slower at this size; 12 × 8 is used (``sphere_slices``,
@@ -14,11 +35,13 @@ Rendering cost
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from neuromanip.config import Knobs, knob
 from neuromanip.errors import UserError
 from neuromanip.sim import gl as _gl  # noqa: F401  (chooses EGL on headless Linux first)
 from neuromanip.sim.sma.geometry import (
@@ -45,13 +68,18 @@ from neuromanip.sim.sma.hand_config import DIGITS, JOINT_NAMES, HandConfig
 import mujoco  # isort: skip  (after the EGL choice above)
 
 __all__ = [
+    "BOX_GROUP",
     "COPPER",
     "FINGERS",
     "GREEN_PAINT",
     "HAND_COLOURS",
+    "MAIN_CAMERA",
     "MARKER_NAMES",
     "MARKER_SLOTS",
     "RED_PAINT",
+    "SIDE_VIEW",
+    "VIEWS",
+    "CameraView",
     "HandColour",
     "HandGeometry",
     "HandScene",
@@ -64,6 +92,78 @@ __all__ = [
     "rot_y",
     "rot_z",
 ]
+
+
+#: The seed's camera (``SceneConfig``'s view knobs).
+MAIN_CAMERA = "hand_cam"
+#: The geom group of the green box's walls (visual only: drawn unless a view hides it).
+BOX_GROUP = 2
+
+
+@dataclasses.dataclass(frozen=True)
+class CameraView(Knobs):
+    """One more fixed camera of the scene, aimed like ``SceneConfig``'s (see the module
+    notes): at ``target_m`` from ``azimuth_deg`` / ``elevation_deg`` at ``distance_m``."""
+
+    name: str = knob("side_cam", "the MJCF camera's name (not 'hand_cam': the seed's)")
+    azimuth_deg: float = knob(
+        -60.0, "direction from the target, about +z from +x (deg); -90 faces the palm"
+    )
+    elevation_deg: float = knob(
+        -40.0, "elevation above the target's level (deg); negative: below", range=(-89.0, 89.0)
+    )
+    roll_deg: float = knob(90.0, "roll about the line of sight (deg)")
+    distance_m: float = knob(0.42, "distance from the target (m)", range=(0.03, 10.0))
+    fovy_deg: float = knob(23.1, "vertical field of view (deg)", range=(1.0, 150.0))
+    target_m: tuple[float, float, float] | None = knob(
+        None, "point looked at (m, world); None: the scene's camera_target_m"
+    )
+    box_window: bool = knob(
+        True,
+        "the green box has a window for this camera's lens: its walls are not drawn in this "
+        "view (the background is then black, not dark green: neither is red)",
+    )
+
+    def check(self) -> None:
+        """A name of its own."""
+        if not self.name or self.name == MAIN_CAMERA or not self.name.isidentifier():
+            raise UserError(
+                f"CameraView: name={self.name!r} must be an identifier other than {MAIN_CAMERA!r}"
+            )
+
+    def camera_pose(self, scene: SceneConfig) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Position (m), right and up unit vectors (world) in ``scene``."""
+        x, y, z = scene.camera_target_m if self.target_m is None else self.target_m
+        aimed = dataclasses.replace(
+            scene,
+            camera_target_m=(float(x), float(y), float(z)),
+            azimuth_deg=self.azimuth_deg,
+            elevation_deg=self.elevation_deg,
+            roll_deg=self.roll_deg,
+            distance_m=self.distance_m,
+        )
+        return aimed.camera_pose()
+
+
+#: The second camera of the fused measurement (module notes).
+SIDE_VIEW = CameraView()
+#: Views by name, for the command line.
+VIEWS: dict[str, CameraView] = {SIDE_VIEW.name: SIDE_VIEW}
+
+
+def _cameras_xml(scene: SceneConfig, views: tuple[CameraView, ...]) -> str:
+    """The MJCF cameras of the added views."""
+    names = [v.name for v in views]
+    if len(set(names)) != len(names):
+        raise UserError(f"camera views must have distinct names, got {names}")
+    lines = []
+    for view in views:
+        pos, right, up = view.camera_pose(scene)
+        lines.append(
+            f'    <camera name="{view.name}" pos="{_v(pos)}" xyaxes="{_v(right)} {_v(up)}" '
+            f'fovy="{_f(view.fovy_deg)}"/>\n'
+        )
+    return "".join(lines)
 
 
 def _f(value: float) -> str:
@@ -139,7 +239,7 @@ def _box_xml(scene: SceneConfig) -> str:
         pos = centre + rot @ np.asarray(offset)
         lines.append(
             f'    <geom name="{name}" type="box" pos="{_v(pos)}" quat="{quat}" '
-            f'size="{_v(size)}" material="box_paint"/>'
+            f'size="{_v(size)}" material="box_paint" group="{BOX_GROUP}"/>'
         )
     return "\n".join(lines)
 
@@ -179,6 +279,7 @@ def hand_mjcf(
     geometry: HandGeometry | None = None,
     scene: SceneConfig | None = None,
     hand: HandConfig | None = None,
+    views: tuple[CameraView, ...] = (),
 ) -> str:
     """The MJCF (XML) of the hand in its scene; joints named as ``JOINT_NAMES``.
 
@@ -195,6 +296,7 @@ def hand_mjcf(
     palm = np.asarray(geometry.palm_half_m)
     digits = "\n".join(_digit_xml(d, geometry, limits, "    ", material) for d in range(5))
     surroundings = _box_xml(scene) if scene.green_box else _lab_xml(scene)
+    cameras = _cameras_xml(scene, views)
     light = scene.headlight
     amb = scene.ambient
     return f"""<mujoco model="sma_hand_camera">
@@ -229,7 +331,7 @@ def hand_mjcf(
   <worldbody>
     <camera name="hand_cam" pos="{_v(cam_pos)}" xyaxes="{_v(right)} {_v(up)}"
             fovy="{_f(scene.fovy_deg)}"/>
-    <geom name="palm" type="box" pos="0 0 {_f(palm[2])}" size="{_v(palm)}"
+{cameras}    <geom name="palm" type="box" pos="0 0 {_f(palm[2])}" size="{_v(palm)}"
           material="{material}"/>
     <geom name="wrist" type="cylinder" fromto="0 0 -0.04 0 0 0.002" size="0.018"
           material="{material}"/>
@@ -248,10 +350,12 @@ class HandScene:
         geometry: HandGeometry | None = None,
         scene: SceneConfig | None = None,
         hand: HandConfig | None = None,
+        views: tuple[CameraView, ...] = (),
     ) -> None:
         self.geometry = geometry or HandGeometry()
         self.scene = scene or SceneConfig()
-        self.xml = hand_mjcf(self.geometry, self.scene, hand)
+        self.views = tuple(views)
+        self.xml = hand_mjcf(self.geometry, self.scene, hand, self.views)
         self.model = mujoco.MjModel.from_xml_string(self.xml)
         self.data = mujoco.MjData(self.model)
         names = [self.model.joint(i).name for i in range(self.model.njnt)]
@@ -264,7 +368,9 @@ class HandScene:
             [self.model.geom(f"red.{i}").id for i in range(self.scene.red_objects)],
             dtype=np.int64,
         )
-        self.camera_id = self.model.camera("hand_cam").id
+        self.camera_id = self.model.camera(MAIN_CAMERA).id
+        #: every camera's name: the seed's first, then ``views`` in order
+        self.camera_names: tuple[str, ...] = (MAIN_CAMERA, *(v.name for v in self.views))
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_camlight(self.model, self.data)
 

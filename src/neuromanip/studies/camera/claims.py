@@ -36,6 +36,8 @@ TARGETS: dict[str, float] = {
     "max_error_deg": WRONG_DEG,
     "segment_fps": 2000.0,
     "render_fps": 200.0,
+    "missing_fraction_all_fingers": 0.10,
+    "wrong_reading_fraction": 0.0,
 }
 #: The seed's closed loop through its camera: Fig. 11's worst |measured - desired| (5 deg).
 SEED_LOOP_MAX_ERROR_DEG = paper_max_abs_error_deg()
@@ -55,10 +57,94 @@ def _loop_claim(key: str, quantity: str) -> Claim:
     return Claim(key, quantity, _SEED_LOOP, SEED_LOOP_MAX_ERROR_DEG, "lower", fmt="{:.2f}")
 
 
+_FUSED = "seed's camera + side camera, fused"
+
+
 CLAIMS: tuple[Claim, ...] = (
     Claim(
+        "missing_fraction_all_fingers",
+        "Fig. 11 staircase, all fingers flexed alike, watched: moving joints' readings "
+        f"missing ({_FUSED})",
+        f"not stated (goal ≤ {TARGETS['missing_fraction_all_fingers']:.0%}, issue 17)",
+        TARGETS["missing_fraction_all_fingers"],
+        "at_most",
+        fmt="{:.1%}",
+    ),
+    Claim(
+        "missing_fraction_all_fingers_single_view",
+        "Fig. 11 staircase, all fingers flexed alike, watched: moving joints' readings "
+        "missing (seed's view)",
+        "not stated",
+        fmt="{:.1%}",
+    ),
+    Claim(
+        "missing_fraction_alike_poses",
+        f"random poses, all fingers flexed alike: moving joints missing ({_FUSED})",
+        "not stated",
+        fmt="{:.1%}",
+    ),
+    Claim(
+        "missing_fraction_alike_poses_single_view",
+        "random poses, all fingers flexed alike: moving joints missing (seed's view)",
+        "not stated",
+        fmt="{:.1%}",
+    ),
+    Claim(
+        "wrong_reading_fraction",
+        f"green box, box + alike + one finger: readings off by more than {WRONG_DEG:g}° ({_FUSED})",
+        "— (goal 0: missing, never wrong)",
+        0.0,
+        "at_most",
+        fmt="{:.2%}",
+    ),
+    Claim(
+        "wrong_reading_fraction_single_view",
+        f"green box, box + alike + one finger: readings off by more than {WRONG_DEG:g}° "
+        "(seed's view)",
+        "— (goal 0: missing, never wrong)",
+        0.0,
+        "at_most",
+        fmt="{:.2%}",
+    ),
+    _loop_claim(
+        "closed_loop_worst_error_deg",
+        f"Fig. 11, all fingers, through the cameras ({_FUSED}): worst |error| (deg)",
+    ),
+    _loop_claim(
+        "closed_loop_worst_error_deg_single_view",
+        "Fig. 11, all fingers, through the seed's camera alone: worst |error| (deg)",
+    ),
+    Claim(
+        "closed_loop_error_missing_deg",
+        "its share from readings missing (truth where seen − truth, deg)",
+        "not stated",
+        fmt="{:.2f}",
+    ),
+    Claim(
+        "closed_loop_error_reading_deg",
+        "its share from the readings' errors (camera − truth where seen, deg)",
+        "not stated",
+        fmt="{:.2f}",
+    ),
+    Claim(
+        "segment_fps_slowest_view",
+        "segmentation + angles, frames/s on one core, slowest view (CPU clock)",
+        f"— (goal ≥ {TARGETS['segment_fps']:g} per view)",
+        TARGETS["segment_fps"],
+        "at_least",
+        fmt="{:.0f}",
+    ),
+    Claim(
+        "fused_segment_fps_per_view",
+        "every view's segmentation + angles + fusion, frames/s × views (CPU clock)",
+        f"— (goal ≥ {TARGETS['segment_fps']:g} per view)",
+        TARGETS["segment_fps"],
+        "at_least",
+        fmt="{:.0f}",
+    ),
+    Claim(
         "median_error_deg",
-        "green box: median joint-angle error (deg)",
+        "green box: median joint-angle error, fused (deg)",
         f"not stated (goal ≤ {TARGETS['median_error_deg']:g})",
         TARGETS["median_error_deg"],
         "at_most",
@@ -66,16 +152,22 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     Claim(
         "max_error_deg",
-        "green box: largest joint-angle error (deg)",
+        "green box: largest joint-angle error, fused (deg)",
         f"not stated (goal ≤ {TARGETS['max_error_deg']:g})",
         TARGETS["max_error_deg"],
         "at_most",
         fmt="{:.2f}",
     ),
-    Claim("missing_rate", "green box: angles reported missing", "not stated", fmt="{:.1%}"),
+    Claim("missing_rate", "green box: angles reported missing, fused", "not stated", fmt="{:.1%}"),
+    Claim(
+        "missing_rate_single_view",
+        "green box: angles reported missing, seed's view",
+        "not stated",
+        fmt="{:.1%}",
+    ),
     Claim(
         "wrong_rate",
-        f"green box: measured angles off by more than {WRONG_DEG:g}°",
+        f"green box: measured angles off by more than {WRONG_DEG:g}°, fused",
         "— (goal 0: missing, never wrong)",
         0.0,
         "at_most",
@@ -83,7 +175,7 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     Claim(
         "segment_fps",
-        "segmentation + angles, frames/s on one core (CPU clock)",
+        "segmentation + angles, frames/s on one core, seed's view (CPU clock)",
         f"— (goal ≥ {TARGETS['segment_fps']:g})",
         TARGETS["segment_fps"],
         "at_least",
@@ -103,7 +195,7 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     _loop_claim(
         "closed_loop_max_error_deg_camera",
-        "Fig. 11 with the camera's angles: worst |error| (deg)",
+        "Fig. 11 with the cameras' fused angles: worst |error| (deg)",
     ),
     Claim(
         "closed_loop_max_error_deg_noisy_truth",
@@ -141,7 +233,7 @@ CLAIMS: tuple[Claim, ...] = (
     ),
     Claim(
         "closed_loop_missing_rate",
-        "closed loop: camera readings missing (held)",
+        "closed loop: camera readings missing (held), fused",
         "not stated",
         fmt="{:.1%}",
     ),
@@ -154,4 +246,6 @@ CAPTIONS: dict[str, str] = {
     "errors": "Joint-angle errors per condition (missing fraction below each box).",
     "fig11_closed_loop": "Figure 11 through the camera: measured angle range per desired "
     "angle, simulator's angles vs the camera's, next to the seed's.",
+    "views": "Every view of the fingers flexed alike (MCP 45°, PIP 20°, DIP 30°): the seed's "
+    "camera and the side camera, detected markers circled.",
 }

@@ -12,9 +12,14 @@ Conditions (``config.CONDITIONS``; each over the same seeded random poses)
     noise           the green box, tuned settings, sensor noise sigma = ``noise_std`` levels
     one_finger      the green box, tuned settings, one random finger flexed, the others
                     straight (the seed's Figure 11 experiment moves one joint at a time)
+    alike           the green box, tuned settings, all four fingers flexed alike (one
+                    random MCP, PIP, DIP triple for every finger, within the index's limits):
+                    the closed loop's all-fingers staircase, where one view's markers merge
 
 Random poses: every flexion joint of the four fingers uniform within its limits,
-independently; the undriven joints at ``passive_pose_rad()``.
+independently (``alike``: one triple for all four); the undriven joints at
+``passive_pose_rad()``. Every condition is seen by the seed's camera and the added views
+(``config.views``); the study reports the fused readings and the seed's view alone.
 """
 
 from __future__ import annotations
@@ -46,7 +51,7 @@ def demo_pose() -> FloatArray:
 
 def condition_setup(name: str, config: CameraStudyConfig) -> tuple[SceneConfig, ImageModel]:
     """The scene and the card settings of a condition."""
-    if name in ("box", "one_finger"):
+    if name in ("box", "one_finger", "alike"):
         return SceneConfig(), TUNED_SETTINGS
     if name == "no_box":
         return SceneConfig(green_box=False), TUNED_SETTINGS
@@ -61,11 +66,18 @@ def condition_setup(name: str, config: CameraStudyConfig) -> tuple[SceneConfig, 
     raise KeyError(name)
 
 
-def random_poses(n: int, rng: np.random.Generator, *, one_finger: bool = False) -> FloatArray:
-    """``n`` 20-DOF poses (rad): flexion uniform within the limits (all four fingers, or
-    one random finger with the others straight), the undriven joints at the passive pose."""
+def random_poses(
+    n: int, rng: np.random.Generator, *, one_finger: bool = False, alike: bool = False
+) -> FloatArray:
+    """``n`` 20-DOF poses (rad): flexion uniform within the limits (all four fingers, one
+    random finger with the others straight, or with ``alike`` one triple within the common
+    limits for all four), the undriven joints at the passive pose."""
     limits = HandConfig().limits_rad()[ESTIMATED_INDEX]
     poses = np.tile(passive_pose_rad(), (n, 1))
+    if alike:
+        lo, hi = limits[:, 0].reshape(4, 3).max(0), limits[:, 1].reshape(4, 3).min(0)
+        poses[:, ESTIMATED_INDEX] = np.tile(rng.uniform(lo, hi, size=(n, 3)), (1, 4))
+        return poses
     flex = rng.uniform(limits[:, 0], limits[:, 1], size=(n, 12))
     if one_finger:
         keep = np.zeros((n, 12), dtype=bool)
@@ -83,3 +95,8 @@ def study_poses(config: CameraStudyConfig) -> tuple[FloatArray, FloatArray]:
     poses = random_poses(config.poses, np.random.default_rng(config.seed))
     single = random_poses(config.poses, np.random.default_rng(config.seed + 1), one_finger=True)
     return poses, single
+
+
+def alike_poses(config: CameraStudyConfig) -> FloatArray:
+    """The ``alike`` condition's poses (seed ``[config.seed, 2]``), ``config.poses``."""
+    return random_poses(config.poses, np.random.default_rng([config.seed, 2]), alike=True)

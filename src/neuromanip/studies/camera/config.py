@@ -19,6 +19,7 @@ from neuromanip.errors import UserError
 #: The conditions of the accuracy measurement (see ``studies.camera.conditions``).
 CONDITIONS: tuple[str, ...] = (
     "box",
+    "alike",
     "no_box",
     "red_objects",
     "copper",
@@ -34,9 +35,26 @@ SOURCES: tuple[str, ...] = (
     "truth_tolerant",
     "noisy_truth_tolerant",
     "camera_tolerant",
+    "camera_single",
+    "truth_where_seen",
 )
+#: The added camera views the study may fuse with the seed's (``sim.sma.mjcf.VIEWS``).
+VIEW_NAMES: tuple[str, ...] = ("side_cam",)
+#: The fusion rules (``vision.angles.fusion.FUSION_RULES``; light copy, checked by a test).
+FUSION_RULES: tuple[str, ...] = ("any", "agree", "checked")
 #: The closed loop's staircases: every actuator, or one finger per hand.
 PROTOCOLS: tuple[str, ...] = ("all_fingers", "one_finger")
+
+
+def _check_views(owner: str, views: tuple[str, ...]) -> None:
+    """Every view is a known added one, none twice."""
+    for name in views:
+        if name not in VIEW_NAMES:
+            raise UserError(
+                f"{owner}: unknown camera view {name!r} in views; valid: {', '.join(VIEW_NAMES)}"
+            )
+    if len(set(views)) != len(views):
+        raise UserError(f"{owner}: views {views} names a view twice")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,19 +86,34 @@ class ClosedLoopConfig(Knobs):
         "deviation (deg) at every tick; 0.2 ~ the camera's median angle error (0.19 deg)",
         range=(0.0, 45.0),
     )
+    views: tuple[str, ...] = knob(
+        VIEW_NAMES,
+        "camera views fused with the seed's hand_cam for the camera sources (() = the seed's "
+        f"single view), any of {', '.join(VIEW_NAMES)}",
+    )
+    fusion: str = knob("agree", "how the views' readings are fused", choices=FUSION_RULES)
+    watch_truth: bool = knob(
+        True,
+        "the cameras (fused and the seed's view alone) also watch the truth's staircase, "
+        "not fed back: their missing readings on the same poses",
+    )
     protocols: tuple[str, ...] = knob(
         PROTOCOLS,
         "staircases measured: all_fingers (every actuator, as studies.sma), one_finger "
         "(hand b moves finger b mod 4 only)",
     )
     sources: tuple[str, ...] = knob(
-        SOURCES, f"where the controller's angles come from, any of {', '.join(SOURCES)}"
+        SOURCES,
+        f"where the controller's angles come from, any of {', '.join(SOURCES)} (camera*: "
+        "through the fused views; camera_single: the seed's view alone; truth_where_seen: "
+        "the true angles where the fused views read one, held elsewhere)",
     )
     seed: int = knob(0, "seed of the controller's networks and of the camera noise")
 
     def check(self) -> None:
         """Every source and protocol is a known one."""
         owner = "ClosedLoopConfig"
+        _check_views(owner, self.views)
         for name in self.sources:
             if name not in SOURCES:
                 raise UserError(f"{owner}: unknown source {name!r}; valid: {', '.join(SOURCES)}")
@@ -105,6 +138,12 @@ class CameraStudyConfig(Knobs):
     conditions: tuple[str, ...] = knob(
         CONDITIONS, f"conditions to run (must include 'box'): {', '.join(CONDITIONS)}"
     )
+    views: tuple[str, ...] = knob(
+        VIEW_NAMES,
+        "camera views fused with the seed's hand_cam (() = the seed's single view), any of "
+        f"{', '.join(VIEW_NAMES)}",
+    )
+    fusion: str = knob("agree", "how the views' readings are fused", choices=FUSION_RULES)
     closed_loop: bool = knob(True, "run the Fig. 11 closed loop through the camera")
     loop_hands: int = knob(
         10, "hands per source in the closed loop: the seed's 10 trials", range=(1, 1000)
@@ -120,6 +159,7 @@ class CameraStudyConfig(Knobs):
     def check(self) -> None:
         """Every condition is a known one, and the headline condition 'box' is among them."""
         owner = "CameraStudyConfig"
+        _check_views(owner, self.views)
         for name in self.conditions:
             if name not in CONDITIONS:
                 raise UserError(
@@ -136,6 +176,8 @@ class CameraStudyConfig(Knobs):
             step_s=self.loop_step_s,
             rest_s=self.loop_rest_s,
             seed=self.seed,
+            views=self.views,
+            fusion=self.fusion,
         )
 
     @classmethod

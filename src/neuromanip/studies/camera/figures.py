@@ -15,7 +15,10 @@ from neuromanip.studies.camera.claims import DESIRED_DEG, WRONG_DEG
 from neuromanip.studies.camera.config import PROTOCOLS, SOURCES
 
 FloatArray = NDArray[np.float64]
-COLOURS = ("tab:blue", "tab:orange", "tab:red", "tab:cyan", "tab:olive", "tab:purple")  # per source
+COLOURS = (  # per source
+    "tab:blue", "tab:orange", "tab:red", "tab:cyan", "tab:olive", "tab:purple", "tab:brown",
+    "tab:green",
+)  # fmt: skip
 
 
 def sequence_figure(
@@ -37,6 +40,20 @@ def sequence_figure(
         for ax in grid[:, k]:
             ax.set_xticks([])
             ax.set_yticks([])
+    save_figure(fig, stem)
+
+
+def views_figure(panels: list[tuple[str, Any, str]], stem: str | Path) -> None:
+    """Every view's picture (enlarged, detected markers circled), one column per
+    ``(camera name, picture, caption)``."""
+    fig, _ = new_figure(4.2 * len(panels), 3.6)
+    fig.clear()
+    axes = np.atleast_1d(fig.subplots(1, len(panels)))
+    for ax, (name, image, caption) in zip(axes, panels, strict=True):
+        ax.imshow(image, interpolation="nearest")
+        ax.set_title(f"{name}: {caption}", fontsize=8)
+        ax.set_xticks([])
+        ax.set_yticks([])
     save_figure(fig, stem)
 
 

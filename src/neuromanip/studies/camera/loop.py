@@ -19,9 +19,18 @@ Protocol
                  the camera's median error): how much of the camera's result is the
                  controller's sensitivity to measurement noise;
          camera  ``vision.feedback.CameraMeasure``: each hand rendered at 160 x 120 with
-                 the tuned card settings at ``camera_rate_hz``, segmented, angles from the
-                 markers; a joint the camera does not measure is NaN and the controller
-                 holds its last valid reading.
+                 the tuned card settings at ``camera_rate_hz`` by the seed's camera and the
+                 added ``views``, segmented, angles from the markers of each view, fused
+                 (``fusion``); a joint no view measures is NaN and the controller holds its
+                 last valid reading.
+         camera_single  the same through the seed's camera alone.
+         (with ``watch_truth`` the cameras, fused and the seed's alone, also watch the
+         truth's staircase without feeding it back: their missing readings on the same
+         poses, ``watched_missing_rate_*``, the issue's ``missing_fraction_*``)
+         truth_where_seen  the simulator's angles wherever the fused camera reads one,
+                 held elsewhere: the camera's missing readings without its angle errors.
+                 truth -> truth_where_seen -> camera splits the camera loop's error into
+                 the controller's, the missing readings' and the reading errors' shares.
          truth_tolerant, noisy_truth_tolerant, camera_tolerant  the same readings, the
                  controller with ``control.pwm.NOISY_SENSOR`` (median of 3 readings, 1 deg
                  thresholds for onset and creep/droop) instead of the seed's exact-angle
@@ -51,6 +60,7 @@ from neuromanip.sim.sma.hand import HandConfig, SMAHand
 from neuromanip.studies.camera.claims import DESIRED_DEG
 from neuromanip.studies.camera.config import PROTOCOLS, SOURCES, ClosedLoopConfig
 from neuromanip.vision.feedback import CameraAngles, CameraMeasure
+from neuromanip.vision.views import views_by_name
 
 TOLERANT = "_tolerant"  # a source measured with the controller's NOISY_SENSOR settings
 
@@ -125,7 +135,10 @@ def run_closed_loop(
         "": seed_settings,
         TOLERANT: with_overrides(seed_settings, **NOISY_SENSOR),
     }
-    sensor = CameraAngles(seed=cfg.seed)
+    sensor = CameraAngles(seed=cfg.seed, views=views_by_name(cfg.views), rule=cfg.fusion)
+    sensors = {"camera": sensor, "truth_where_seen": sensor}
+    if "camera_single" in cfg.sources or (cfg.watch_truth and "truth" in cfg.sources):
+        sensors["camera_single"] = CameraAngles(seed=cfg.seed)
     out: dict[str, Any] = {}
     try:
         trained: dict[str, dict[str, Any]] = {}
@@ -145,14 +158,17 @@ def run_closed_loop(
             for source in cfg.sources:
                 suffix = TOLERANT if source.endswith(TOLERANT) else ""
                 out[protocol][source] = _measure(
-                    cfg, settings[suffix], hand_cfg, sensor, trained[suffix], segments, moving,
+                    cfg, settings[suffix], hand_cfg, sensors, trained[suffix], segments, moving,
                     source.removesuffix(TOLERANT), t,
                 )  # fmt: skip
     finally:
-        sensor.close()
+        for one in {id(s): s for s in sensors.values()}.values():
+            one.close()
     out["hands"] = cfg.hands
     out["joints"] = 8
     out["camera_rate_hz"] = cfg.camera_rate_hz
+    out["views"] = ["hand_cam", *cfg.views]
+    out["fusion"] = cfg.fusion
     out["wall_s"] = time.perf_counter() - start
     return out
 
@@ -182,7 +198,7 @@ def _measure(
     cfg: ClosedLoopConfig,
     pwm: PWMConfig,
     hand_cfg: HandConfig,
-    sensor: CameraAngles,
+    sensors: dict[str, CameraAngles],
     trained: dict[str, Any],
     segments: list[Segment],
     moving: np.ndarray,
@@ -190,14 +206,24 @@ def _measure(
     t: float,
 ) -> dict[str, Any]:
     """One staircase of ``cfg.hands`` hands from the trained networks, the controller given
-    ``source``'s angles (truth, noisy_truth or camera) and the settings ``pwm`` it was
-    trained with; numbers over the ``moving`` actuators (hands, 8)."""
+    ``source``'s angles (truth, noisy_truth, camera, camera_single or truth_where_seen;
+    ``sensors`` the cameras by source) and the settings ``pwm`` it was trained with;
+    numbers over the ``moving`` actuators (hands, 8)."""
     begin = time.perf_counter()
     hand = SMAHand(hand_cfg, batch=cfg.hands, ambient_c=cfg.ambient_c)
-    sensor.prepare(hand)
+    sensors["camera"].prepare(hand)
     controller = _controller(pwm, cfg.hands, hand)
     controller.load_state_dict({k: v.clone() for k, v in trained.items()})
-    camera = CameraMeasure(hand, sensor, rate_hz=cfg.camera_rate_hz) if source == "camera" else None
+    camera = (
+        CameraMeasure(
+            hand,
+            sensors[source],
+            rate_hz=cfg.camera_rate_hz,
+            truth_where_seen=source == "truth_where_seen",
+        )
+        if source in sensors
+        else None
+    )
     measure: Any = camera
     if source == "noisy_truth":
         rng = np.random.default_rng([cfg.seed, 7])
@@ -205,6 +231,21 @@ def _measure(
 
         def measure(angles: np.ndarray, _t: float) -> np.ndarray:
             return angles + sigma * rng.standard_normal(angles.shape)
+
+    watchers: dict[str, CameraMeasure] = {}
+    if source == "truth" and cfg.watch_truth:
+        # the cameras watch the truth's staircase, not fed back: their readings of the
+        # very same poses, fused and of the seed's view alone
+        watchers = {
+            name: CameraMeasure(hand, sensors[key], rate_hz=cfg.camera_rate_hz)
+            for name, key in (("fused", "camera"), ("single_view", "camera_single"))
+            if key in sensors
+        }
+
+        def measure(angles: np.ndarray, t_s: float) -> np.ndarray:
+            for watcher in watchers.values():
+                watcher(angles, t_s)
+            return angles
 
     trace = run_control(
         controller, hand, segments, cfg.ambient_c, start_time_s=t, band_deg=cfg.band_deg,
@@ -220,6 +261,11 @@ def _measure(
         "measurements_per_step": int(final.shape[1]),
         "wall_s": time.perf_counter() - begin,
     }
+    for name, watcher in watchers.items():
+        result[f"watched_missing_rate_{name}"] = watcher.missing_rate
+        result[f"watched_missing_rate_moving_{name}"] = float(
+            watcher.missing_frames_moving(moving) / max(watcher.frames * int(moving.sum()), 1)
+        )
     if camera is not None:
         ticks = sum(round(s.duration_s / pwm.control_period_s) for s in segments)
         pictures = max(camera.frames * cfg.hands, 1)
@@ -245,8 +291,9 @@ def _measure(
 def flat_results(loop: dict[str, Any], noise_deg: float) -> dict[str, Any]:
     """``run_closed_loop``'s numbers as the study's flat ``closed_loop_*`` results: per
     protocol (all fingers without infix, one finger as ``one_finger_``) and source the
-    worst |error|, the fraction within the band and the Fig. 11 table; the camera's
-    missing and held rates; the loop's scale."""
+    worst |error|, the fraction within the band and the Fig. 11 table; the cameras'
+    missing and held rates (the fused views' unsuffixed, the others with their source as
+    suffix); the loop's scale; and the issue's headline keys (``HEADLINE``)."""
     flat: dict[str, Any] = {}
     for protocol in PROTOCOLS:
         if protocol not in loop:
@@ -263,19 +310,68 @@ def flat_results(loop: dict[str, Any], noise_deg: float) -> dict[str, Any]:
         if runs:
             first = next(iter(runs.values()))
             flat[f"closed_loop_{tag}measurements_per_step"] = first["measurements_per_step"]
-        camera = runs.get("camera")
-        if camera is not None:
+        truth = runs.get("truth", {})
+        for key, value in truth.items():
+            if key.startswith("watched_"):
+                flat[f"closed_loop_{tag}{key}"] = value
+        for source in ("camera", "camera_tolerant", "camera_single", "truth_where_seen"):
+            camera = runs.get(source)
+            if camera is None:
+                continue
+            suffix = "" if source == "camera" else f"_{source}"
             for key in (
                 "missing_rate",
                 "held_tick_rate",
                 "held_tick_rate_moving",
                 "missing_rate_by_actuator",
             ):
-                flat[f"closed_loop_{tag}{key}"] = camera[key]
+                flat[f"closed_loop_{tag}{key}{suffix}"] = camera[key]
+    flat.update(headline(flat))
     return {
         **flat,
         "closed_loop_noise_deg": noise_deg,
         "closed_loop_hands": loop["hands"],
         "closed_loop_joints": loop["joints"],
         "closed_loop_camera_rate_hz": loop["camera_rate_hz"],
+        "closed_loop_views": loop.get("views", ["hand_cam"]),
+        "closed_loop_fusion": loop.get("fusion", "agree"),
     }
+
+
+#: The issue's headline keys (issue 17 part 3) and the flat key each is read from.
+HEADLINE: dict[str, str] = {
+    "missing_fraction_all_fingers": "closed_loop_watched_missing_rate_moving_fused",
+    "missing_fraction_all_fingers_single_view": (
+        "closed_loop_watched_missing_rate_moving_single_view"
+    ),
+    "missing_fraction_one_finger": "closed_loop_one_finger_watched_missing_rate_moving_fused",
+    "missing_fraction_one_finger_single_view": (
+        "closed_loop_one_finger_watched_missing_rate_moving_single_view"
+    ),
+    "closed_loop_worst_error_deg": "closed_loop_max_error_deg_camera",
+    "closed_loop_worst_error_deg_single_view": "closed_loop_max_error_deg_camera_single",
+    "closed_loop_worst_error_deg_tolerant": "closed_loop_max_error_deg_camera_tolerant",
+    "closed_loop_one_finger_worst_error_deg": "closed_loop_one_finger_max_error_deg_camera",
+    "closed_loop_one_finger_worst_error_deg_single_view": (
+        "closed_loop_one_finger_max_error_deg_camera_single"
+    ),
+}
+
+
+def headline(flat: dict[str, Any]) -> dict[str, Any]:
+    """The issue's keys (``HEADLINE``) where their source was run, and the split of the
+    fused camera loop's worst error (all fingers): ``closed_loop_error_control_deg`` (the
+    truth's), ``..._missing_deg`` (truth_where_seen's less the truth's: readings held
+    where the views miss) and ``..._reading_deg`` (the camera's less truth_where_seen's:
+    the angle errors and their effect on the learning controller)."""
+    out = {key: flat[source] for key, source in HEADLINE.items() if source in flat}
+    truth = flat.get("closed_loop_max_error_deg_truth")
+    seen = flat.get("closed_loop_max_error_deg_truth_where_seen")
+    camera = flat.get("closed_loop_max_error_deg_camera")
+    if truth is not None:
+        out["closed_loop_error_control_deg"] = truth
+        if seen is not None:
+            out["closed_loop_error_missing_deg"] = seen - truth
+            if camera is not None:
+                out["closed_loop_error_reading_deg"] = camera - seen
+    return out

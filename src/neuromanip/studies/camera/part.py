@@ -15,9 +15,10 @@ from neuromanip.config import at_scale, to_jsonable
 from neuromanip.studies.camera.claims import CAPTIONS, CLAIMS, SEED_FILE
 from neuromanip.studies.camera.config import CameraStudyConfig
 
-# Single-core seconds on this project's 2-core reference machine (quick: measured 46 s
-# wall at load 10, 17 s CPU).
-ESTIMATES_S = {"quick": 60.0, "paper": 900.0, "smoke": 20.0}
+# Single-core seconds on this project's 2-core reference machine, two views (issue 17:
+# quick measured 283 s CPU, 672 s wall at load 9, most of it the closed loop's eight
+# camera staircases; smoke 44 s CPU; paper: ten hands per staircase, estimated).
+ESTIMATES_S = {"quick": 300.0, "paper": 2500.0, "smoke": 45.0}
 NEEDS: tuple[str, ...] = ()
 
 

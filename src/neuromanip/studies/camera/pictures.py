@@ -1,6 +1,7 @@
 """The seed's Figures 13-18 at one pose: the pictures the card settings and the green box
 give, written as PNGs, what the segmentation finds in each, and Fig. 18's recognised
-joints."""
+joints; and every view of one all-fingers-alike pose with the markers each detects
+(``views_picture``)."""
 
 from __future__ import annotations
 
@@ -12,10 +13,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from neuromanip.runs import atomic_write_bytes
-from neuromanip.sim.sma.mjcf import SceneConfig, forward_kinematics
-from neuromanip.studies.camera.figures import sequence_figure
+from neuromanip.sim.sma.mjcf import SceneConfig, forward_kinematics, passive_pose_rad
+from neuromanip.studies.camera.accuracy import touching_pairs
+from neuromanip.studies.camera.config import CameraStudyConfig
+from neuromanip.studies.camera.figures import sequence_figure, views_figure
 from neuromanip.vision.angles.estimator import JointAngleEstimator
-from neuromanip.vision.angles.result import AngleEstimate
+from neuromanip.vision.angles.result import ESTIMATED_INDEX, AngleEstimate
 from neuromanip.vision.camera import (
     DARKENED_SETTINGS,
     NORMAL_SETTINGS,
@@ -24,8 +27,12 @@ from neuromanip.vision.camera import (
     Image,
     ImageModel,
 )
+from neuromanip.vision.views import HandCameras, fused_estimator, views_by_name
 
 FloatArray = NDArray[np.float64]
+#: The pose of the views picture: every finger at MCP 45, PIP 20, DIP 30 deg, half closed,
+#: where the seed's view loses every marker to its neighbours and the side camera does not.
+ALIKE_FLEXION_DEG: tuple[float, float, float] = (45.0, 20.0, 30.0)
 
 
 def write_png(path: Path, image: Image) -> None:
@@ -95,4 +102,31 @@ def picture_sequence(figures: Path, pose: FloatArray) -> dict[str, Any]:
         }
         panels.append((stem, title, image, mask))
     sequence_figure(panels, info, figures / "sequence")
+    return info
+
+
+def views_picture(figures: Path, config: CameraStudyConfig) -> dict[str, Any]:
+    """Every view (the seed's, then ``config.views``) of the fingers flexed alike
+    (``ALIKE_FLEXION_DEG``) in the green box, tuned settings: each picture enlarged with
+    its detected markers (``views_<camera>.png``, ``views.{png,svg}``); per view the joints
+    measured and the touching marker pairs, and the fused joints measured."""
+    pose = passive_pose_rad()
+    pose[ESTIMATED_INDEX] = np.radians(np.tile(ALIKE_FLEXION_DEG, 4))
+    with HandCameras(SceneConfig(), views_by_name(config.views)) as cameras:
+        images = cameras.capture(pose, TUNED_SETTINGS)
+        fused = fused_estimator(cameras, rule=config.fusion)
+        estimate = fused.estimate(images)
+        info: dict[str, Any] = {"fused_angles_measured": int((~estimate.missing).sum())}
+        panels = []
+        for v, name in enumerate(cameras.names):
+            seen = estimate.views[v]
+            big = recognised(images[v], seen)
+            write_png(figures / f"views_{name}.png", big)
+            pairs = touching_pairs(cameras.cameras[v], fused.estimators[v], pose, seen.missing)
+            info[name] = {
+                "angles_measured": int((~seen.missing).sum()),
+                "touching": sorted(set(pairs)),
+            }
+            panels.append((name, big, f"{int((~seen.missing).sum())} of 12 angles"))
+    views_figure(panels, figures / "views")
     return info

@@ -3,8 +3,8 @@
 ``PAPER`` holds the seed's values; the study writes each into results.json as
 ``paper_<key>``, ``CLAIMS`` turns them into the ours-vs-paper rows of both the
 ``reproduce`` report and the run's own ``ours_vs_paper.md``, and the figures and the
-command line read them from here. (The slip network's SSE target, 0.006, is the
-network's own default: ``nets.slip_mlp.TARGET_SSE``.) Light: no torch.
+command line read them from here. (The slip network's SSE target, 0.006, is typed once
+as the network's own default, ``nets.config.TARGET_SSE``.) Light: no torch.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ from __future__ import annotations
 from typing import Any
 
 from neuromanip.claims import Claim, rows, rows_markdown
+from neuromanip.nets.config import TARGET_SSE
 
 SEED_FILE = "000_e6037c9820938bc1.txt"
 TITLE = "Matsuoka 1995 — grasp learning: hardness, slip and grasp choice"
@@ -27,6 +28,7 @@ PAPER: dict[str, float] = {
     "slip_best_hidden": 6,
     "hardness_neurons": 6,
     "rpn_iterations": 15,
+    "slip_target_sse": TARGET_SSE,  # typed once, as the network's default
 }
 """The seed's numbers (section 2)."""
 
@@ -37,26 +39,80 @@ ONE_TRIAL = 0.025
 
 CLAIMS: tuple[Claim, ...] = (
     Claim(
+        "slip_sse_training_trials",
+        "slip network on the shear rows: SSE on its training trials",
+        f"{PAPER['slip_target_sse']}",
+        PAPER["slip_target_sse"],
+        "at_most",
+    ),
+    Claim(
+        "slip_sse_training_trials_floor",
+        "the least SSE any detector of those inputs reaches on those trials",
+        "—",
+    ),
+    Claim(
         "slip_mean_output_with_slip",
-        "slip network: mean output with slip",
+        "slip network on the shear rows: mean output with slip (test objects)",
         f"{PAPER['slip_mean_output_with_slip']}",
         PAPER["slip_mean_output_with_slip"],
-        "near",
-        tol=0.01,
+        "at_least",
     ),
     Claim(
         "slip_mean_output_without_slip",
-        "slip network: mean output without slip",
+        "slip network on the shear rows: mean output without slip (test objects)",
         f"{PAPER['slip_mean_output_without_slip']}",
         PAPER["slip_mean_output_without_slip"],
-        "near",
-        tol=0.01,
-        higher_is_better=False,
+        "at_most",
     ),
-    Claim("slip_accuracy", "slip detection accuracy", "not stated"),
+    Claim(
+        "slip_mean_output_with_slip_majority_labels",
+        "the same network trained on majority labels: mean output with slip",
+        f"{PAPER['slip_mean_output_with_slip']}",
+        PAPER["slip_mean_output_with_slip"],
+        "at_least",
+    ),
+    Claim(
+        "slip_mean_output_without_slip_majority_labels",
+        "the same network trained on majority labels: mean output without slip",
+        f"{PAPER['slip_mean_output_without_slip']}",
+        PAPER["slip_mean_output_without_slip"],
+        "at_most",
+    ),
+    Claim(
+        "slip_ambiguous_trial_fraction",
+        "training trials whose shear-row inputs occur more often with the other label",
+        "—",
+    ),
+    Claim(
+        "slip_ambiguous_trial_fraction_single_row",
+        "the same with one reading per finger (the layout before the rows)",
+        "—",
+    ),
+    Claim(
+        "slip_mean_output_with_slip_single_row",
+        "one reading per finger (the S(x) of the grasping loop): mean output with slip",
+        f"{PAPER['slip_mean_output_with_slip']}",
+        PAPER["slip_mean_output_with_slip"],
+        "at_least",
+    ),
+    Claim(
+        "slip_mean_output_without_slip_single_row",
+        "one reading per finger: mean output without slip",
+        f"{PAPER['slip_mean_output_without_slip']}",
+        PAPER["slip_mean_output_without_slip"],
+        "at_most",
+    ),
+    Claim("slip_accuracy", "slip detection accuracy, one reading per finger", "not stated"),
+    Claim("slip_shear_accuracy", "slip detection accuracy, shear rows", "not stated"),
+    Claim(
+        "slip_shear_converged_epoch",
+        "shear rows: the network reaches SSE 0.006 on its patterns' mean labels: epoch",
+        "yes",
+        fmt="{:.0f}",
+    ),
     Claim(
         "slip_converged_epoch",
-        f"slip network reaches its SSE target (6–6–6–1, η = "
+        f"one reading per finger: the network reaches its SSE target (6–6–6–1, η = "
         f"{PAPER['slip_best_learning_rate']}): epoch",
         "yes",
         fmt="{:.0f}",
@@ -89,6 +145,59 @@ CLAIMS: tuple[Claim, ...] = (
         "success_grasp_rate_after_15",
         "a successful grasp (no slip, no crush) chosen after 15",
         "—",
+    ),
+    Claim(
+        "multilayer_paper_optimum_rate_after_15",
+        "multiple-hidden-layer RPN (Fig. 6): the paper's optimum after 15 (design, η, β on "
+        "its own tuning runs)",
+        "not measured (the seed chose the classified RPN)",
+    ),
+    Claim(
+        "multilayer_minus_classified_paper_optimum_rate",
+        "beyond: multiple-hidden-layer minus classified RPN, the paper's optimum after 15",
+        "— (ours ≥ −0.05)",
+    ),
+    Claim(
+        "multilayer_seed_literal_paper_optimum_rate_after_15",
+        "the seed-literal multiple-hidden-layer RPN (sigmoid layers, ½ (RC − M)², RC unclipped)",
+        "—",
+    ),
+    Claim(
+        "classified_clipped_paper_optimum_rate_after_15",
+        "control: the classified RPN with RC clipped to [0, 1] like the multilayer RPN",
+        "—",
+    ),
+    Claim(
+        "multilayer_new_class_iterations",
+        "new hardness class, multilayer RPN (weights kept): grasps to 97.5 % of the paper's "
+        "optimum (median)",
+        "“only synaptic weight adjustment”; time “varies … depending on the newly given object”",
+        fmt="{:.1f}",
+    ),
+    Claim(
+        "classified_new_class_iterations",
+        "new hardness class, classified RPN (a fresh set: restart): grasps to 97.5 % (median)",
+        "“start from scratch”",
+        fmt="{:.1f}",
+    ),
+    Claim(
+        "classified_clipped_new_class_iterations",
+        "the same, the control's restart",
+        "—",
+        fmt="{:.1f}",
+    ),
+    Claim(
+        "multilayer_new_class_mirrored_iterations",
+        "new class with its actions mirrored (what the other classes taught misleads): "
+        "multilayer RPN",
+        "—",
+        fmt="{:.1f}",
+    ),
+    Claim(
+        "classified_new_class_mirrored_iterations",
+        "the same, classified RPN's restart",
+        "—",
+        fmt="{:.1f}",
     ),
     Claim(
         "strict_optimum_rate_after_15",
@@ -169,6 +278,8 @@ marked against its numbers; ours ("beyond") against a goal of our own, said so."
 CAPTIONS = {
     "fig3_hardness": "Figure 3: curling features and the competitive layer's hardness classes.",
     "fig4_slip_training": "Figure 4: slip network training for several learning rates.",
+    "shear_rows": "Shear rows across the slip direction: each row's share of a finger's "
+    "load as the object falls, and the training trials per input pattern.",
     "fig7_rpn_weights": "Figure 7: RPN merits of the 8 grasp actions over iterations.",
     "learners": "RPN vs contextual bandits (beyond the paper).",
 }

@@ -88,6 +88,12 @@ class GraspStudyConfig(Knobs):
     new_object_settle_patience: int = knob(
         2, "further curls that must each move the new neuron less", range=(1, 100)
     )
+    seeds: int = knob(
+        1,
+        "master seeds the headline rows are averaged over, with their 95 % interval: the "
+        "run itself and seeds - 1 replicates at seed + 1, ... (studies/grasp/replicates.py)",
+        range=(1, 100),
+    )
     torch_threads: int = knob(1, "torch intra-op threads", range=(1, 256))
 
     def check(self) -> None:
@@ -141,5 +147,6 @@ class GraspStudyConfig(Knobs):
             "rpn_runs": 200,
             "expected_reward_trials": 40,
             "new_object_max_experiments": 30,
+            "seeds": 5,
         }
         return cls(**{**base, **overrides})

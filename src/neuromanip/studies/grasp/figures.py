@@ -1,15 +1,18 @@
 """The grasp study's figures (PNG + SVG): Figures 3, 4 and 7 of the seed, the curling
-traces and the learners' curves. Each is drawn when the stage that makes its data ends."""
+traces, the shear rows and the learners' curves. Each is drawn when the stage that makes
+its data ends."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from neuromanip.figures import new_figure, save_figure
 from neuromanip.nets.rpn import N_GRASP_ACTIONS
 from neuromanip.nets.slip_mlp import PAPER_LEARNING_RATES, TARGET_SSE
+from neuromanip.sim.grasp.shear import row_loads_n
 from neuromanip.sim.grasp.tactile import SAMPLE_PERIOD_S, TactileConfig, finger_readings
 from neuromanip.studies.grasp.claims import OPTIMAL_RATE, PAPER
 from neuromanip.studies.grasp.data import (
@@ -152,3 +155,44 @@ def learners(folder: Path, curves: dict[str, Curves], rpn_iterations: int) -> No
         ax.set_title(f"P(choose {what})", fontsize=9)
     axes[0].legend(fontsize=6)
     save_figure(fig, folder / "learners")
+
+
+def shear_rows(folder: Path, results: dict[str, Any], tactile: TactileConfig) -> None:
+    """The shear rows (section 2.2): each row's share of a finger's load against the
+    object's fall, and the training trials per input pattern of the rows' network."""
+    fig, _ = new_figure(11.0, 3.8)
+    fig.clf()
+    axes = fig.subplots(1, 2)
+    fall_m = np.linspace(0.0, 0.012, 241)
+    share = row_loads_n(np.ones((len(fall_m), 1)), fall_m, tactile)[:, 0]
+    last = share.shape[1] - 1
+    for row in range(share.shape[1]):
+        where = " (top)" if row == 0 else " (bottom)" if row == last else ""
+        axes[0].plot(fall_m * 1000, share[:, row], label=f"row {row + 1}{where}")
+    axes[0].set_xlabel("object's fall since release (mm)")
+    axes[0].set_ylabel("row's share of the finger's load")
+    axes[0].set_title(
+        f"{tactile.shear_rows} rows, {tactile.shear_row_pitch_m * 1000:g} mm apart, "
+        f"{tactile.skin_thickness_m * 1000:g} mm skin",
+        fontsize=9,
+    )
+    axes[0].legend(fontsize=7)
+    table = results["slip_shear_patterns"]
+    names = list(table)
+    holds = np.array([table[n][0] for n in names])
+    slips = np.array([table[n][1] for n in names])
+    x = np.arange(len(names))
+    axes[1].bar(x - 0.2, np.maximum(holds, 0.1), width=0.4, color="C0", label="no slip")
+    axes[1].bar(x + 0.2, np.maximum(slips, 0.1), width=0.4, color="C3", label="slip")
+    axes[1].set_xticks(x, names, rotation=60, fontsize=7)
+    axes[1].set_yscale("log")
+    axes[1].set_ylim(bottom=0.5)
+    axes[1].set_xlabel("rows' 2-level readings (release | 0.28 s later)")
+    axes[1].set_ylabel("training trials")
+    axes[1].set_title(
+        f"ambiguous trials: {results['slip_ambiguous_trial_fraction']:.3f} with rows, "
+        f"{results['slip_ambiguous_trial_fraction_single_row']:.3f} one reading per finger",
+        fontsize=9,
+    )
+    axes[1].legend(fontsize=7)
+    save_figure(fig, folder / "shear_rows")

@@ -18,7 +18,10 @@ no crush); and "optimal", the strict least-force holding grasp of ``ground_truth
 (``strict_optimum_rate_after_15``), which r = −2 S(x) + 1 cannot single out: it does
 not see grip force, and the slip network reads light holding grasps as slipping. Beyond
 the paper, the study's RPN also learns from r − λ g (g the grip reading) and from the
-camera's slip label − λ g, with the λ of ``expected_reward.grip_scan``.
+camera's slip label − λ g, with the λ of ``expected_reward.grip_scan``. Last, the
+multiple-hidden-layer RPN of Figure 6 (``multilayer.py``): its own tuning and measuring
+streams, the rate by the paper's definition beside the classified RPN's, and a new
+hardness class learnt by weight adjustment against the classified RPN's restart.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from neuromanip.nets.rpn import (
     ThompsonSampling,
 )
 from neuromanip.studies.grasp.config import GraspStudyConfig
-from neuromanip.studies.grasp.new_class import new_class_comparison
+from neuromanip.studies.grasp.multilayer import multilayer_study
 from neuromanip.studies.grasp.replay import Curves, Replay, classified_maker, iterations_to
 
 FIG7_CLASS = 2
@@ -294,8 +297,9 @@ def grasping(
     grip_costs: tuple[float, float],
 ) -> GraspingStage:
     """The integrated loop: both selectors' sweeps and the chosen RPN, the learners, the
-    epochs sweep, Figure 7's weights, and the classified against the multiple-hidden-layer
-    RPN on a class met late (``prototypes``: the hardness neurons' weights;
+    epochs sweep, Figure 7's weights, and the multiple-hidden-layer RPN (``multilayer.py``:
+    tuned, measured, and against the classified RPN on a class met late; ``prototypes``:
+    the hardness neurons' weights;
     ``grip_costs``: the λ of the grip-seeing rewards, from S(x) and from the camera)."""
     out: dict[str, Any] = {"paper_reward_identifies": REWARD_IDENTIFIES}
     out.update(replay.reward_table())
@@ -307,5 +311,9 @@ def grasping(
     out["rpn_sweep_boltzmann"] = tuning.sweeps["boltzmann"]
     out.update(_summary(config, tuning, out, curves))
     fig7 = fig7_weights(replay, rpn, config.rpn_iterations)
-    out.update(new_class_comparison(replay, config, tuning.chosen, prototypes))
+    out.update(
+        multilayer_study(
+            replay, config, tuning.chosen, prototypes, out["paper_optimum_rate_after_15"]
+        )
+    )
     return GraspingStage(out, tuning.chosen, curves, fig7)

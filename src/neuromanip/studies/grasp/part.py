@@ -11,7 +11,8 @@ from neuromanip.claims import PartReport, StudyPart
 from neuromanip.studies.grasp.claims import CAPTIONS, CLAIMS, SEED_FILE, TITLE
 
 # Single-core seconds on this project's 2-core reference machine.
-ESTIMATES_S = {"quick": 70.0, "paper": 1450.0, "smoke": 22.0}
+# Paper: the run (about 1,620 s) and 4 seed replicates without the design sweeps.
+ESTIMATES_S = {"quick": 95.0, "paper": 3400.0, "smoke": 24.0}
 NEEDS: tuple[str, ...] = ()
 
 
@@ -33,9 +34,18 @@ def run_part(out: Path, scale: str, executor: Any) -> PartReport:
         r,
         out / "run" / "figures",
         wall_s=time.perf_counter() - start,
-        sample_sizes=f"grasp study at its {scale} scale (see the run's config.json)",
+        sample_sizes=f"grasp study at its {scale} scale, {_seeds(scale)} seed(s) (see the "
+        "run's config.json)",
         config={"scale": scale},
     )
+
+
+def _seeds(scale: str) -> int:
+    """The master seeds the headline rows average over at ``scale``."""
+    from neuromanip.config import at_scale
+    from neuromanip.studies.grasp.config import GraspStudyConfig
+
+    return at_scale(GraspStudyConfig, scale).seeds
 
 
 def resolved_config(scale: str) -> dict[str, Any]:

@@ -1,4 +1,6 @@
-"""Stage 3 of the grasp study: the slip detection network (section 2.2).
+"""Stage 3 of the grasp study: the slip detection network (section 2.2), one reading per
+finger (the layout before the shear rows of ``shear_slip.py``; this network is the S(x)
+the grasping loop replays, because its inputs come from the 36 taxels alone).
 
 The 6–6–6–1 back-propagation network reads the three fingers' 2-level readings at
 release and 2 samples (2/7 s) later, one example per grasp trial ("operation"),
@@ -167,8 +169,10 @@ def train_slip_network(
         "slip_test_slip_fraction": float(vy.mean()),
         "slip_converged_epoch": paper_run.converged_epoch,
         "slip_final_sse": float(paper_run.sse[-1]),
-        "slip_mean_output_with_slip": _mean_where(out_test, slipped),
-        "slip_mean_output_without_slip": _mean_where(out_test, ~slipped),
+        # The seed's layout before the shear rows (one reading per finger); the rows'
+        # network (``shear_slip.py``) reports the unsuffixed keys.
+        "slip_mean_output_with_slip_single_row": _mean_where(out_test, slipped),
+        "slip_mean_output_without_slip_single_row": _mean_where(out_test, ~slipped),
         "slip_accuracy": float(np.mean((out_test > 0.5) == slipped)),
         "slip_train_accuracy": float(np.mean((out_train > 0.5) == (ty > 0.5))),
         "slip_sweep": sweep,
@@ -177,7 +181,7 @@ def train_slip_network(
 
 
 def save_slip_networks(path: Path, networks: dict[str, SlipMLP], hidden: tuple[int, ...]) -> None:
-    """Write the slip networks (``sdn``, ``window``, ``raw``) to one checkpoint."""
+    """Write the slip networks (``sdn``, ``window``, ``raw``, ``shear``) to one checkpoint."""
     tensors = {
         f"{prefix}.{k}": v.detach()
         for prefix, net in networks.items()

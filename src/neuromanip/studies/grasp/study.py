@@ -9,15 +9,22 @@ networks, the integrated grasping loop, and the comparisons beyond the paper.
     2. hardness  (``hardness.py``) the competitive layer (6 neurons), Figure 3, and the
                  new object's neuron retrained for 500 epochs, timed; (``new_object.py``)
                  the new object curled one experiment at a time until its neuron settles.
-    3. slip      (``slip.py``, ``slip_windows.py``) the 6–6–6–1 back-propagation network
-                 and Figure 4's sweep of learning rates and hidden widths; beyond the
-                 paper, window detectors on the 2-level and the raw readings.
+    3. slip      (``slip.py``, ``slip_windows.py``, ``shear_slip.py``) the 6–6–6–1
+                 back-propagation network on one reading per finger and Figure 4's sweep
+                 of learning rates and hidden widths; the same network on the shear rows
+                 across the slip direction (``sim.grasp.shear``) and its inputs'
+                 ambiguity; beyond the paper, window detectors on the 2-level and the raw
+                 readings.
     4. grasping  (``ground_truth.py``, ``expected_reward.py``, ``replay.py``,
                  ``grasping.py``, ``new_class.py``) the strict optimum per class from the
                  simulator, the paper's optimum (the highest expected r) from fresh trials,
                  the classified RPN loop (steps 1–8) with both selectors' η/β sweeps on
                  tuning runs and Figure 7, the multiple-hidden-layer RPN on a class met
                  late, and two contextual bandits.
+
+    5. seeds     (``replicates.py``) where ``seeds`` > 1, the study again at seed + 1, ...
+                 in ``replicates/seed<N>/`` (Figure 4's sweep and the RPN grid reduced to
+                 the choices this run made) and every claim's mean and 95 % interval.
 
 A resumed run loads each finished stage (its ``phases/<name>.json`` and checkpoint)
 instead of running it; every stage draws from its own seeded streams, so the numbers
@@ -27,7 +34,8 @@ Run folder::
 
     config.json  metrics.jsonl  results.json  ours_vs_paper.md  phases/*.json
     checkpoints/{data,hardness,slip,reward_trials}.safetensors
-    figures/{fig3_hardness,fig4_slip_training,fig7_rpn_weights,curls,learners}.{png,svg}
+    figures/{fig3_hardness,fig4_slip_training,shear_rows,fig7_rpn_weights,curls,
+             learners}.{png,svg}
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ import torch
 from neuromanip.config import to_jsonable
 from neuromanip.nets.competitive import CompetitiveConfig
 from neuromanip.nets.rpn import RPNConfig
-from neuromanip.nets.slip_mlp import TARGET_SSE, SlipMLP, SlipNetConfig
+from neuromanip.nets.slip_mlp import SlipMLP, SlipNetConfig
 from neuromanip.run_folder import Progress, RunFolder
 from neuromanip.runs import atomic_write_bytes
 from neuromanip.sim.grasp.hand import GraspHand, GraspHandConfig
@@ -68,6 +76,8 @@ from neuromanip.studies.grasp.hardness import (
 )
 from neuromanip.studies.grasp.new_object import settle_new_object
 from neuromanip.studies.grasp.replay import Replay
+from neuromanip.studies.grasp.replicates import run_replicates
+from neuromanip.studies.grasp.shear_slip import train_shear_network
 from neuromanip.studies.grasp.slip import (
     load_slip_network,
     save_slip_networks,
@@ -155,16 +165,24 @@ def _hardness_phase(
 def _slip_phase(
     folder: RunFolder, config: GraspStudyConfig, data: GraspData, parts: Components
 ) -> tuple[SlipMLP, dict[str, Any]]:
-    """Stage 3: the slip network S(x) and the window detectors; Figure 4."""
+    """Stage 3: the slip network S(x), the window detectors and the shear rows' network;
+    Figure 4 and the shear rows' figure."""
     path = _checkpoint(folder, "slip")
     if folder.has_phase("slip") and path.exists():
         return load_slip_network(path, parts.slip.init_range), folder.load_phase("slip")
     paper = train_slip_network(data, config, parts.hand, parts.tactile, parts.slip)
     windows = compare_window_detectors(data, config, parts.hand, parts.tactile, parts.slip)
-    networks = {"sdn": paper.network, "window": windows.binary, "raw": windows.raw}
+    shear = train_shear_network(data, config, parts.hand, parts.tactile, parts.slip)
+    networks = {
+        "sdn": paper.network,
+        "window": windows.binary,
+        "raw": windows.raw,
+        "shear": shear.network,
+    }
     save_slip_networks(path, networks, parts.slip.hidden)
     figures.fig4_slip_training(folder.figures, paper.histories, config.slip_hidden_sweep)
-    results = {**paper.results, **windows.results}
+    results = {**paper.results, **windows.results, **shear.results}
+    figures.shear_rows(folder.figures, results, parts.tactile)
     folder.metric({"stage": "slip", **_scalars(results)})
     return paper.network, folder.save_phase("slip", results)
 
@@ -311,8 +329,16 @@ def run(
     results.update(paper)
     say("grasping action network")
     results.update(_grasping_phase(folder, config, parts, (data, network, sdn, truth), paper))
+    if config.seeds > 1:
+        components = {f.name: getattr(parts, f.name) for f in dataclasses.fields(parts)}
+        main = dict(results)
+        results.update(
+            folder.phase(
+                "replicates",
+                lambda: run_replicates(run, config, folder.path, main, components, say),
+            )
+        )
     results.update(paper_results())
-    results["paper_slip_target_sse"] = TARGET_SSE
     results["wall_s"] = time.perf_counter() - start
     written = folder.write_results(results)
     atomic_write_bytes(folder.file("ours_vs_paper.md"), ours_vs_paper_markdown(written).encode())

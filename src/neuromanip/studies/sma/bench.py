@@ -14,7 +14,13 @@ import numpy as np
 from neuromanip.control.baselines import PIDConfig, PIDController
 from neuromanip.control.pwm.config import NetworkKind, PWMConfig
 from neuromanip.control.pwm.controller import PWMController
-from neuromanip.control.pwm.loop import Controller, SegmentResult, run_control, staircase
+from neuromanip.control.pwm.loop import (
+    Controller,
+    MeasureFn,
+    SegmentResult,
+    run_control,
+    staircase,
+)
 from neuromanip.runs import load_checkpoint, save_checkpoint, to_jsonable
 from neuromanip.sim.sma.hand import HandConfig, SMAHand
 from neuromanip.studies.sma.claims import DESIRED_DEG
@@ -137,10 +143,12 @@ class Bench:
         stop_when_within: bool = False,
         start_time_s: float = 0.0,
         record: bool = False,
+        measure: MeasureFn | None = None,
     ) -> tuple[Trials, float, Any]:
         """Run up to ``trials`` staircases; with ``stop_when_within`` stop after the first
-        one whose every step is within the band. Returns (per-trial segments, time, last
-        trace)."""
+        one whose every step is within the band; ``measure``: what the controller sees
+        (``run_control``'s hook; None = the true angles). Returns (per-trial segments,
+        time, last trace)."""
         cfg = self.config
         protocol = staircase(DESIRED_DEG, step_s=cfg.step_s, rest_s=cfg.rest_s)
         out: Trials = []
@@ -158,6 +166,7 @@ class Bench:
                 start_time_s=t,
                 band_deg=cfg.band_deg,
                 record=record,
+                measure=measure,
             )
             t = trace.end_time_s
             out.append(trace.segments)

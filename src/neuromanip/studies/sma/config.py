@@ -46,6 +46,35 @@ class SMAStudyConfig(Knobs):
     step_to_c: float = knob(30.0, "ambient after the step (C): a 10 C step", range=_TEMPERATURE_C)
     step_max_trials: int = knob(8, "most staircases after the ambient step", range=_TRIALS)
     baselines: bool = knob(True, "run the PID and MLP baselines")
+    ablations: bool = knob(
+        True,
+        "run the ablations (prior off, observer off, edge network off, multi-layer timing "
+        "network, the timed scheme): each trained at 20 C, Fig. 11 at 20 C and the drift",
+    )
+    prior_off_max_trials: int = knob(
+        20, "most staircases at 20 C of the prior-off ablation to reach the band", range=_TRIALS
+    )
+    ablation_timing_hidden: int = knob(
+        8,
+        "hidden generalised neurons of the multi-layer ablation (the seed's Figs. 7, 10)",
+        range=(1, 256),
+    )
+    sensors: bool = knob(
+        True,
+        "Fig. 11 at 20 C through exact, noisy and noisy delayed angles with one setting "
+        "(NOISY_SENSOR, the onset lag derived), and fixed onset lags beside the derived one",
+    )
+    sensor_noise_deg: float = knob(
+        0.2,
+        "noise of the noisy sensor (deg, Gaussian per reading): the camera's median error",
+        range=(0.0, 10.0),
+    )
+    sensor_delay_s: float = knob(
+        0.04,
+        "measurement delay of the delayed sensor (s, whole control periods): two 50 Hz "
+        "camera frames",
+        range=(0.0, 1.0),
+    )
     svd_thresholds: tuple[float, ...] = knob(
         (0.0, 0.005, 0.02, 0.05, 0.1, 0.2, 0.5),
         "error thresholds of the SVD reduction of the timing network (its output: pulse "
@@ -75,7 +104,9 @@ class SMAStudyConfig(Knobs):
 
     @classmethod
     def smoke(cls) -> SMAStudyConfig:
-        """A seconds-long run through every code path (tests, smoke checks); not a result."""
+        """A seconds-long run through the main code paths (tests, smoke checks; the
+        ablations and sensors phases off: tests/test_sma_ablations.py runs them); not a
+        result."""
         return cls(
             step_s=2.0,
             rest_s=2.0,
@@ -87,6 +118,9 @@ class SMAStudyConfig(Knobs):
             drift_trials=1,
             step_max_trials=1,
             baselines=False,
+            ablations=False,
+            sensors=False,
+            prior_off_max_trials=1,
             svd_thresholds=(0.0, 0.1),
         )
 
@@ -102,17 +136,19 @@ class SMAStudyConfig(Knobs):
             retune_max_trials=2,
             drift_trials=3,
             step_max_trials=2,
+            prior_off_max_trials=6,
             svd_thresholds=(0.0, 0.02, 0.1, 0.5),
         )
 
     @classmethod
     def paper(cls) -> SMAStudyConfig:
-        """The paper scale: every ambient 15–35 C in 5 C steps, longer runs (~1 h)."""
+        """The paper scale: every ambient 15–35 C in 5 C steps, longer runs (~10 min)."""
         return cls(
             train_trials=15,
             fig11_ambients_c=(15.0, 20.0, 25.0, 30.0, 35.0),
             retune_max_trials=12,
             drift_trials=30,
             step_max_trials=15,
+            prior_off_max_trials=40,
             svd_thresholds=(0.0, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0),
         )

@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 
 from neuromanip.control.pwm.loop import Controller
-from neuromanip.studies.sma.bench import Bench, summary, within_band
+from neuromanip.studies.sma.bench import Bench, step_errors_deg, summary, within_band
 
 
 def drift(bench: Bench, controller: Controller) -> dict[str, Any]:
@@ -50,7 +50,14 @@ def step(bench: Bench, controller: Controller) -> dict[str, Any]:
     )
     within = bool(after) and within_band(after[-1], cfg.band_deg)
     curve = [summary(tr, cfg.band_deg)["max_abs_error_deg"] for tr in after]
+    first = step_errors_deg(after[0]) if after else np.full(1, np.nan)
     return {
+        # the first staircase after the step, before any retuning at the new ambient
+        "first_after": {
+            "min_error_deg": float(first.min()),
+            "max_error_deg": float(first.max()),
+            "max_abs_error_deg": float(np.abs(first).max()),
+        },
         "before": summary(before[0], cfg.band_deg),
         "max_abs_error_deg_per_trial_after": curve,
         "retune_trials_after_step": len(after) if within else None,

@@ -111,15 +111,41 @@ def reduction_figure(levels: list[dict[str, Any]], path: Path) -> None:
     save_figure(fig, path)
 
 
+def ablations_figure(block: dict[str, Any], path: Path) -> None:
+    """What each part contributes: worst |error| of Fig. 11 at 20 C and of the drift, per
+    configuration (log scale; the goal's 1 deg and the paper's 5 deg marked)."""
+    names = [n for n, row in block.items() if isinstance(row, dict)]
+    fig, ax = new_figure(7.5, 4.0)
+    x = np.arange(len(names))
+    for k, (key, label) in enumerate(
+        (
+            ("fig11_max_abs_error_deg", "Fig. 11 at 20 C"),
+            ("drift_max_abs_error_deg", "drift 15 -> 35 C"),
+        )
+    ):
+        values = [max(block[n][key], 1e-3) for n in names]
+        ax.bar(x + (k - 0.5) * 0.38, values, width=0.38, label=label, color=f"C{k}")
+    ax.axhline(GOAL_BAND_DEG, color="k", lw=0.6, ls=":", label="goal 1 deg")
+    ax.axhline(5.0, color="tab:red", lw=0.6, ls="--", label="paper's worst 5 deg")
+    ax.set_yscale("log")
+    ax.set_xticks(x, [n.replace("_", " ") for n in names], fontsize=8)
+    ax.set_ylabel("worst |error| (deg)")
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+
+
 def draw_figures(
     folder: Path,
     fig11: dict[str, Any],
     comparison: dict[str, Any],
     svd: dict[str, Any],
     demo: dict[str, Any],
+    ablated: dict[str, Any] | None = None,
 ) -> None:
-    """Every figure of the study into ``folder``."""
+    """Every figure of the study into ``folder`` (the ablations' when that phase ran)."""
     step_responses_figure(demo, folder / "fig8_9_step_responses")
     fig11_figure(fig11["fig11_table"], folder / "fig11")
     ambient_figure(comparison, folder / "ambient_scenario")
     reduction_figure(svd["svd_levels"], folder / "reduction_curve")
+    if ablated:
+        ablations_figure(ablated, folder / "ablations")

@@ -34,6 +34,12 @@ Protocol (values the seed fixes are marked *seed*):
   ours) through the same drift and step scenarios.
 * SVD (``reduction.py``): the trained timing network reduced at each threshold of
   ``svd_thresholds``, frozen, one staircase at 20 C each.
+* Ablations (``ablations.py``): the physical prior off, the observer off, the edge network
+  off, the seed's multi-layer timing network, the timed scheme, each trained at 20 C, Fig.
+  11 at 20 C and the drift, beside the full controller on the same protocol.
+* Sensors (``sensors.py``): Fig. 11 at 20 C through exact, noisy and noisy delayed
+  angles with one setting (``NOISY_SENSOR``, the onset lag derived), and fixed onset lags
+  beside the derived one.
 """
 
 from __future__ import annotations
@@ -49,6 +55,7 @@ from neuromanip.control.baselines import PIDConfig
 from neuromanip.control.pwm.config import MOVE_KINDS, PWMConfig
 from neuromanip.run_folder import Progress, RunFolder
 from neuromanip.sim.sma.hand import HandConfig
+from neuromanip.studies.sma.ablations import ablations, flat_ablation_keys
 from neuromanip.studies.sma.baselines import baselines
 from neuromanip.studies.sma.bench import CHECKPOINT_KIND as CHECKPOINT_KIND
 from neuromanip.studies.sma.bench import Bench
@@ -59,6 +66,7 @@ from neuromanip.studies.sma.drift import drift, step
 from neuromanip.studies.sma.fig11 import fig11
 from neuromanip.studies.sma.figures import draw_figures
 from neuromanip.studies.sma.reduction import svd
+from neuromanip.studies.sma.sensors import flat_sensor_keys, sensors
 from neuromanip.studies.sma.step_response import step_response
 from neuromanip.studies.sma.training import train
 
@@ -123,10 +131,18 @@ def run(
         comparison |= baselines(bench, phase)
     levels = phase("svd", lambda: svd(bench))
     demo = phase("step_response", lambda: step_response(bench))
+    ablated = phase("ablations", lambda: ablations(bench)) if config.ablations else {}
+    sensed = phase("sensors", lambda: sensors(bench)) if config.sensors else {}
     results = _results(config, pwm, trained, table, comparison, levels)
+    results |= _every_staircase(table, comparison["generalised_pwm"])
+    results |= flat_ablation_keys(ablated) | flat_sensor_keys(sensed)
+    if ablated:
+        results["ablations"] = {k: v for k, v in ablated.items() if isinstance(v, dict)}
+    if sensed:
+        results["sensors"] = {k: v for k, v in sensed.items() if isinstance(v, dict)}
     results["wall_s_this_session"] = time.perf_counter() - wall
     written = folder.write_results(results)
-    draw_figures(folder.figures, table, comparison, levels, demo)
+    draw_figures(folder.figures, table, comparison, levels, demo, ablated)
     return written
 
 
@@ -160,14 +176,48 @@ def _results(
         "move_kinds": list(MOVE_KINDS),
         "svd_levels": svd["svd_levels"],
         "svd_complexity_full": svd["complexity_full"],
-        "svd_output_unit": "pulse length x net drive (duty s); PWMConfig.normalise_by_drive"
-        if pwm.normalise_by_drive
-        else "pulse length (s)",
+        "svd_output_unit": _output_unit(pwm),
         "comparison": {name: _comparison_row(block) for name, block in comparison.items()},
     }
     if "mlp_pwm" in comparison:
         results["mlp_timing_parameters"] = comparison["mlp_pwm"]["train"]["timing_parameters"]
     return results
+
+
+def _output_unit(pwm: PWMConfig) -> str:
+    """What the timing network's outputs are (the SVD curve's error unit)."""
+    if pwm.move_scheme == "onset":
+        return "the rest of a move after its onset at the approach drive (s)"
+    if pwm.normalise_by_drive:
+        return "pulse length x net drive (duty s); PWMConfig.normalise_by_drive"
+    return "pulse length (s)"
+
+
+def _every_staircase(fig11: dict[str, Any], ours: dict[str, Any]) -> dict[str, Any]:
+    """Signed worst errors of every staircase our controller ran at a fixed ambient (the
+    retuning at each Fig. 11 ambient from its first staircase, the Fig. 11 trials) and of
+    the first staircase after the 10 C step, against the paper's band (Fig. 11's min and
+    max error: -5, +3 deg)."""
+    lows = [r["min_deg"] - r["desired_deg"] for r in fig11["fig11_table"]]
+    highs = [r["max_deg"] - r["desired_deg"] for r in fig11["fig11_table"]]
+    for block in fig11["retune"].values():
+        lows.extend(block.get("min_error_deg_per_trial", []))
+        highs.extend(block.get("max_error_deg_per_trial", []))
+    first = ours["step"].get("first_after", {})
+    if first:
+        lows.append(first["min_error_deg"])
+        highs.append(first["max_error_deg"])
+    low, high = min(lows), max(highs)
+    return {
+        "worst_error_deg_after_ambient_step": first.get("max_abs_error_deg"),
+        "min_error_deg_after_ambient_step": first.get("min_error_deg"),
+        "max_error_deg_after_ambient_step": first.get("max_error_deg"),
+        "min_error_deg_every_staircase": low,
+        "max_error_deg_every_staircase": high,
+        "within_paper_band_every_staircase": bool(
+            low >= PAPER["paper_min_error_deg"] and high <= PAPER["paper_max_error_deg"]
+        ),
+    }
 
 
 def _comparison_row(block: dict[str, Any]) -> dict[str, Any]:

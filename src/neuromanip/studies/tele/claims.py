@@ -49,6 +49,14 @@ CLAIMS: tuple[Claim, ...] = (
         fmt="{:.0f}",
     ),
     Claim(
+        "camera_to_truth_rmse_ratio",
+        "PWM: camera-fed tracking RMSE / true-angle feedback's (two views, fused)",
+        "— (goal ≤ 1.5, issue 17)",
+        1.5,
+        "at_most",
+        fmt="{:.2f}",
+    ),
+    Claim(
         "pwm_camera.feedback_missing_fraction",
         "camera feedback: readings missing (held)",
         "not stated",

@@ -10,7 +10,10 @@ resumes at the first unfinished session.
 ``out/results.json`` holds ``scale`` (the named scale the configuration equals, else
 ``custom``), ``scenario_s`` (the replayed session's length) and, per session,
 ``<session>.<key>`` for ``SESSION_KEYS`` plus ``<session>.feedback`` (the feedback actually
-used: a camera without GL falls back to the truth) and ``<session>.controller``.
+used: a camera without GL falls back to the truth) and ``<session>.controller``; with both
+PWM sessions, ``camera_tracking_rmse_deg`` (pwm_camera's: the seed's camera and the side
+camera, fused) and ``camera_to_truth_rmse_ratio`` (over pwm_truth's; issue 17's goal
+<= ``CAMERA_RATIO_GOAL``).
 
 Run folder::
 
@@ -45,6 +48,8 @@ SESSION_KEYS: tuple[str, ...] = (
     "sim_to_wall_ratio",
 )
 DEMO_FILE = "scenario.csv"
+#: Camera-fed tracking within this factor of true-angle feedback's (issue 17 part 3).
+CAMERA_RATIO_GOAL = 1.5
 
 
 def run(
@@ -84,7 +89,22 @@ def run(
             merged[f"{name}.{key}"] = results.get(key)
         merged[f"{name}.feedback"] = results.get("feedback")
         merged[f"{name}.controller"] = results.get("controller")
+    merged.update(camera_ratio(merged))
     return folder.write_results(merged)
+
+
+def camera_ratio(merged: dict[str, Any]) -> dict[str, Any]:
+    """``camera_tracking_rmse_deg`` and ``camera_to_truth_rmse_ratio`` from the merged
+    session results, where both PWM sessions ran (and the camera one used the camera)."""
+    camera = merged.get("pwm_camera.tracking_rmse_deg")
+    truth = merged.get("pwm_truth.tracking_rmse_deg")
+    if camera is None or truth is None or merged.get("pwm_camera.feedback") != "camera":
+        return {}
+    return {
+        "camera_tracking_rmse_deg": camera,
+        "camera_to_truth_rmse_ratio": camera / truth if truth > 0 else None,
+        "camera_ratio_goal": CAMERA_RATIO_GOAL,
+    }
 
 
 def _session(

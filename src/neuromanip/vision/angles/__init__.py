@@ -49,7 +49,8 @@ Modules
     and one picture's ``AngleEstimate``; ``calibration`` what is computed once per camera
     and hand (step 1, plane geometry, the self-occlusion table); ``matching`` step 2;
     ``fit`` step 3; ``occlusion`` the self-occlusion offsets and the checks of step 4;
-    ``estimator`` the ``JointAngleEstimator`` that runs them and the one-call helpers.
+    ``estimator`` the ``JointAngleEstimator`` that runs them and the one-call helpers;
+    ``fusion`` the ``FusedEstimator`` that combines the readings of several views.
     Per picture the work is a dozen blobs and at most twelve markers, so steps 2-4 run as
     plain Python on floats (numpy's per-call cost on arrays this small is larger than the
     arithmetic).
@@ -59,9 +60,19 @@ import lazy_loader as lazy
 
 __getattr__, __dir__, __all__ = lazy.attach(
     __name__,
-    submodules=["calibration", "config", "estimator", "fit", "matching", "occlusion", "result"],
+    submodules=[
+        "calibration",
+        "config",
+        "estimator",
+        "fit",
+        "fusion",
+        "matching",
+        "occlusion",
+        "result",
+    ],
     submod_attrs={
         "config": ["EstimatorConfig"],
+        "fusion": ["FUSION_RULES", "FusedEstimate", "FusedEstimator"],
         "result": [
             "ESTIMATED_INDEX",
             "ESTIMATED_JOINTS",
