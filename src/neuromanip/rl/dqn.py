@@ -44,6 +44,7 @@ from neuromanip.rl.config import ALLOWED_WIDTHS as ALLOWED_WIDTHS
 from neuromanip.rl.config import DQNConfig as DQNConfig
 from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state
 from neuromanip.rl.replay import EnsembleReplay
+from neuromanip.rl.sampling import gumbel_triplets, reset_members
 from neuromanip.rl.validation import CONFIRM_STREAM as CONFIRM_STREAM
 from neuromanip.rl.validation import GreedyTests, greedy_actions
 from neuromanip.rl.validation import validation_rngs as validation_rngs
@@ -130,24 +131,16 @@ class EnsembleDQN(GreedyTests):
     def explore_actions(self, q: torch.Tensor) -> torch.Tensor:
         """Softmax exploration per joint triplet via Gumbel-max: (M, B, 3n) -> (M, B, n),
         on the device of ``q``."""
-        m, b, _ = q.shape
-        n = self.arm_config.n_joints
         # Uniforms from the members' CPU generators, then moved (``_streams``: the same
         # draws on every device).
-        u = torch.stack([torch.rand(b, n, 3, generator=g) for g in self.explore_gens])
-        u = u.to(q.device)
-        gumbel = -torch.log(-torch.log(u.clamp(1e-12, 1.0 - 1e-7)))
-        return (q.reshape(m, b, n, 3) / self.temperature() + gumbel).argmax(dim=-1)
+        return gumbel_triplets(q / self.temperature(), self.explore_gens, self.arm_config.n_joints)
 
     # -- one round: one episode on every arm ------------------------------------------------
     def run_round(self) -> dict[str, float]:
         """Run one 60-step episode on every arm, learning once per step; store transitions."""
         c, arm = self.config, self.arm_config
         m, b, n, steps = c.networks, c.envs_per_network, arm.n_joints, arm.max_steps
-        for i, rng in enumerate(self.env_rngs):
-            mask = np.zeros(m * b, dtype=bool)
-            mask[i * b : (i + 1) * b] = True
-            self.arms.reset(rng, mask)
+        reset_members(self.arms, self.env_rngs, b)
         dev = self.device
         obs_hist = torch.empty(steps + 1, m, b, arm.obs_dim, device=dev)
         act_hist = torch.empty(steps, m, b, n, dtype=torch.int64, device=dev)

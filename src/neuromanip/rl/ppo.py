@@ -29,6 +29,7 @@ import torch
 from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state
 from neuromanip.rl.ppo_config import PPOConfig as PPOConfig
+from neuromanip.rl.sampling import gumbel_triplets, reset_members
 from neuromanip.rl.validation import GreedyTests
 from neuromanip.sim.planar_arm import ArmConfig, PlanarArmBatch
 
@@ -133,20 +134,13 @@ class EnsemblePPO(GreedyTests):
     def _sample(self, logits: torch.Tensor) -> torch.Tensor:
         """Actions (M, B, n) drawn from the triplets by Gumbel-max, uniforms from the
         members' CPU generators."""
-        m, b, _ = logits.shape
-        n = self.arm_config.n_joints
-        u = torch.stack([torch.rand(b, n, 3, generator=g) for g in self.draw_gens])
-        gumbel = -torch.log(-torch.log(u.to(logits.device).clamp(1e-12, 1.0 - 1e-7)))
-        return (logits.reshape(m, b, n, 3) + gumbel).argmax(dim=-1)
+        return gumbel_triplets(logits, self.draw_gens, self.arm_config.n_joints)
 
     def run_round(self) -> dict[str, float]:
         """One 60-step episode on every arm with the current policy, then PPO's update."""
         c, arm = self.config, self.arm_config
         m, b, n, steps = c.networks, c.envs_per_network, arm.n_joints, arm.max_steps
-        for i, rng in enumerate(self.env_rngs):
-            mask = np.zeros(m * b, dtype=bool)
-            mask[i * b : (i + 1) * b] = True
-            self.arms.reset(rng, mask)
+        reset_members(self.arms, self.env_rngs, b)
         dev = self.device
         obs_hist = torch.empty(steps + 1, m, b, arm.obs_dim, device=dev)
         act_hist = torch.empty(steps, m, b, n, dtype=torch.int64, device=dev)

@@ -49,6 +49,7 @@ from neuromanip.studies.grasp.data import (
     stream_rng,
     trial_inputs,
 )
+from neuromanip.studies.grasp.slip import mean_where
 
 
 def shear_inputs(row_counts: np.ndarray) -> np.ndarray:
@@ -233,10 +234,6 @@ def ambiguity_causes(
     }
 
 
-def _mean_where(values: np.ndarray, mask: np.ndarray) -> float | None:
-    return float(values[mask].mean()) if mask.any() else None
-
-
 @dataclasses.dataclass
 class ShearStage:
     """The rows' slip network and its results."""
@@ -292,12 +289,12 @@ def train_shear_network(
         "slip_sse_training_trials": float(((out_train - train.label) ** 2).sum()),
         "slip_sse_training_trials_floor": sse_floor(train.rows, train.label),
         "slip_shear_converged_epoch": history.converged_epoch,
-        "slip_mean_output_with_slip": _mean_where(out_test, slipped),
-        "slip_mean_output_without_slip": _mean_where(out_test, ~slipped),
+        "slip_mean_output_with_slip": mean_where(out_test, slipped),
+        "slip_mean_output_without_slip": mean_where(out_test, ~slipped),
         "slip_shear_accuracy": float(np.mean((out_test > 0.5) == slipped)),
         "slip_sse_training_trials_majority_labels": float(((maj_train - train.label) ** 2).sum()),
-        "slip_mean_output_with_slip_majority_labels": _mean_where(maj_test, slipped),
-        "slip_mean_output_without_slip_majority_labels": _mean_where(maj_test, ~slipped),
+        "slip_mean_output_with_slip_majority_labels": mean_where(maj_test, slipped),
+        "slip_mean_output_without_slip_majority_labels": mean_where(maj_test, ~slipped),
         "slip_shear_train_trials": len(train.label),
         "slip_shear_test_trials": len(test.label),
         "slip_shear_train_patterns": len(patterns),

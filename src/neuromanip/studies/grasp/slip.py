@@ -113,7 +113,7 @@ def learning_rate_sweep(
     return sweep, histories
 
 
-def _mean_where(values: np.ndarray, mask: np.ndarray) -> float | None:
+def mean_where(values: np.ndarray, mask: np.ndarray) -> float | None:
     """The mean of ``values[mask]``, or None when the mask is empty."""
     return float(values[mask].mean()) if mask.any() else None
 
@@ -163,16 +163,16 @@ def train_slip_network(
         "slip_test_patterns_unseen_in_training": float(
             np.mean([not (patterns == row).all(axis=1).any() for row in vx])
         ),
-        "slip_train_mean_output_with_slip": _mean_where(out_train, train_slipped),
-        "slip_train_mean_output_without_slip": _mean_where(out_train, ~train_slipped),
+        "slip_train_mean_output_with_slip": mean_where(out_train, train_slipped),
+        "slip_train_mean_output_without_slip": mean_where(out_train, ~train_slipped),
         "slip_test_trials": len(vy),
         "slip_test_slip_fraction": float(vy.mean()),
         "slip_converged_epoch": paper_run.converged_epoch,
         "slip_final_sse": float(paper_run.sse[-1]),
         # The seed's layout before the shear rows (one reading per finger); the rows'
         # network (``shear_slip.py``) reports the unsuffixed keys.
-        "slip_mean_output_with_slip_single_row": _mean_where(out_test, slipped),
-        "slip_mean_output_without_slip_single_row": _mean_where(out_test, ~slipped),
+        "slip_mean_output_with_slip_single_row": mean_where(out_test, slipped),
+        "slip_mean_output_without_slip_single_row": mean_where(out_test, ~slipped),
         "slip_accuracy": float(np.mean((out_test > 0.5) == slipped)),
         "slip_train_accuracy": float(np.mean((out_train > 0.5) == (ty > 0.5))),
         "slip_sweep": sweep,
