@@ -19,7 +19,9 @@ Designs (``PruneConfig`` retraining knobs):
 * ``small_step_warm_replay``: both;
 * ``explore``: temperature 0.1;
 * ``refit_small_step_warm_replay``: the refit, then Adam 1e-4 after ten rounds in the
-  replay.
+  replay;
+* ``refit_training_budget``: the refit, retrained until it passes within a fresh
+  training's budget (200,000 episodes) instead of 10,000.
 
 Per design and network: successes on the network's fixed goals before and after the
 reduction, whether the retraining reached a confirmed pass, its episodes (to the first
@@ -47,6 +49,10 @@ from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.config import PruneConfig
 from neuromanip.studies.prune.study import run
 
+#: A fresh training's budget (``DQNConfig.budget_episodes``): the seed counts a
+#: retraining, like a training, in "episodes executed until the validation set is passed".
+TRAINING_BUDGET = DQNConfig().budget_episodes
+
 DESIGNS: dict[str, dict[str, Any]] = {
     "as_before": {"refit": False},
     "refit": {"refit": True},
@@ -63,6 +69,7 @@ DESIGNS: dict[str, dict[str, Any]] = {
         "retrain_learning_rate": 1e-4,
         "retrain_warmup_rounds": 10,
     },
+    "refit_training_budget": {"refit": True, "retrain_budget_episodes": TRAINING_BUDGET},
 }
 
 

@@ -97,6 +97,29 @@ def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path: Path) -> Non
     assert read_jsonl(tmp_path / "cut" / "metrics.jsonl") == strip
 
 
+def test_a_training_written_before_a_knob_existed_resumes(tmp_path: Path) -> None:
+    """A training whose config.json predates ``dqn.device`` resumes from its checkpoint
+    while the knob keeps its default (the claim is checked against the dataclasses)."""
+
+    class Crash(Exception):
+        pass
+
+    def crash_at_round_2(training: ReachTraining) -> None:
+        if training.agent.rounds == 2:
+            raise Crash
+
+    with pytest.raises(Crash):
+        tiny(tmp_path / "run").run(progress=crash_at_round_2)
+    config_file = tmp_path / "run" / "config.json"
+    saved = json.loads(config_file.read_text())
+    del saved["dqn"]["device"]
+    config_file.write_text(json.dumps(saved))
+    training = tiny(tmp_path / "run", resume=True)
+    assert training.folder.resumed and training.agent.rounds >= 1
+    training.run()
+    assert (tmp_path / "run" / "results.json").exists()
+
+
 def test_kill_9_then_resume_completes(tmp_path: Path) -> None:
     out = tmp_path / "run"
     args = [sys.executable, "-m", "neuromanip.cli", "reach", "train", "--joints", "2"]

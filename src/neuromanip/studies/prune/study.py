@@ -143,7 +143,7 @@ class PruneStudy:
             self._allow_added_sweep()
         return RunFolder(
             self.out,
-            self.config_json,
+            {"arm": self.arm, "dqn": self.dqn, "prune": self.prune},  # defaults known
             resume=resume,
             force=force,
             what="pruning study",

@@ -123,7 +123,10 @@ class ReachTraining:
         self.passed_states: dict[int, dict[str, torch.Tensor]] = {}
         self.wall_before_s = 0.0
         self._started = time.perf_counter()
-        self.folder = RunFolder(self.out, self.config_json, resume=resume, force=force)
+        # the dataclasses themselves, so that a knob added since the run began is no
+        # difference while it keeps its default
+        claimed = {"arm": self.arm, self.learner: self.dqn}
+        self.folder = RunFolder(self.out, claimed, resume=resume, force=force)
         if self.folder.resumed and self.checkpoint_path.exists():
             self._load_checkpoint()
 
@@ -376,8 +379,7 @@ def adopt_training(source: Path, target: Path, arm: ArmConfig, dqn: DQNConfig) -
     """
     if (target / "results.json").exists() or adoption_problem(source, arm, dqn) is not None:
         return False
-    wanted = json.loads(json.dumps({"arm": to_jsonable(arm), "dqn": to_jsonable(dqn)}))
-    folder = RunFolder(target, wanted, resume=True)
+    folder = RunFolder(target, {"arm": arm, "dqn": dqn}, resume=True)
     (target / "policies").mkdir(parents=True, exist_ok=True)
     for m in range(dqn.networks):
         shutil.copy2(source / "policies" / f"net{m}.safetensors", target / "policies")
