@@ -99,7 +99,8 @@ def design_row(results: dict[str, Any], wall_s: float) -> dict[str, Any]:
         "mean_episodes_to_revalidate": (
             sum(n["episodes_to_revalidate"] for n in passed) / len(passed) if passed else None
         ),
-        "wall_s": wall_s,
+        "retrain_s_total": round(sum(float(n["retrain_s"]) for n in nets), 1),
+        "wall_s_this_run": wall_s,  # small when a rerun reuses finished jobs
     }
 
 
@@ -119,7 +120,13 @@ def main() -> None:
     torch.set_num_threads(1)
     arm = ArmConfig(n_joints=3)
     dqn = DQNConfig(width=args.width, networks=args.networks, seed=0)
-    base = PruneConfig(tau=args.tau, steps=1, max_layer_removals=0, analysis_episodes=20)
+    base = PruneConfig(
+        tau=args.tau,
+        steps=1,
+        max_layer_removals=0,
+        analysis_episodes=20,
+        retrain_budget_episodes=10_000,  # the budget these designs were measured under
+    )
     command = shlex.join(["python", f"benchmarks/{Path(sys.argv[0]).name}", *sys.argv[1:]])
     if os.nice(0):
         command = f"nice -n {os.nice(0)} {command}"
@@ -139,7 +146,11 @@ def main() -> None:
             trained=None if name == "as_before" and not given else trained,
             figures=False,
         )
-        rows[name] = {"knobs": DESIGNS[name], **design_row(results, time.perf_counter() - start)}
+        rows[name] = {
+            "knobs": DESIGNS[name],
+            "retrain_budget_episodes": prune.retrain_budget_episodes,
+            **design_row(results, time.perf_counter() - start),
+        }
         print(f"{name:<24} passed again {rows[name]['passed_again']}", flush=True)
         atomic_write_json(
             args.out,
@@ -148,7 +159,7 @@ def main() -> None:
                 "trained_networks": args.networks,
                 "width": args.width,
                 "tau": args.tau,
-                "retrain_budget_episodes": base.retrain_budget_episodes,
+                "base_retrain_budget_episodes": base.retrain_budget_episodes,
                 "rule": "confirmed pass (paper's test and 300 fresh goals, both >= 279)",
                 "designs": rows,
             },

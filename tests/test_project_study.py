@@ -243,7 +243,9 @@ def test_scales_are_what_reproduce_ran() -> None:
     }
     assert ProjectConfig.quick() == ProjectConfig(**quick)  # type: ignore[arg-type]
     assert ProjectConfig.smoke() == ProjectConfig(**{**quick, **smoke})  # type: ignore[arg-type]
-    assert ProjectConfig.paper() == ProjectConfig(networks=5, budget_episodes=70_000)
+    assert ProjectConfig.paper() == ProjectConfig(
+        networks=5, budget_episodes=70_000, retrain_budget_episodes=70_000
+    )
     assert config_for_scale("quick").networks == 1
     assert config_for_scale("full", networks=2).networks == 2
     assert config_for_scale("full").arm_networks == ((2, 1),)

@@ -23,7 +23,7 @@ from neuromanip.studies.project.claims import (
     PAPER_PRUNE_STEPS,
     PAPER_TAU,
 )
-from neuromanip.studies.prune.config import PruneConfig
+from neuromanip.studies.prune.config import RETRAIN_BUDGET_EPISODES, PruneConfig
 from neuromanip.studies.reach.config import ReachStudyConfig
 
 #: The conditions of the reuse experiment: which hidden layers start from the donor's.
@@ -74,7 +74,9 @@ class ProjectConfig(Knobs):
         50, "episodes of the pruning study's Figure 2 analysis (not used here)", range=_EPISODES
     )
     retrain_budget_episodes: int = knob(
-        10_000, "episodes per retraining after a reduction", range=(1, 100_000_000)
+        RETRAIN_BUDGET_EPISODES,
+        "episodes per retraining after a reduction (default: a fresh training's budget)",
+        range=(1, 100_000_000),
     )
     fit_episodes: int = knob(
         300, "greedy target episodes whose inputs fit P (deduplicated)", range=_EPISODES
@@ -227,8 +229,11 @@ class ProjectConfig(Knobs):
 
     @classmethod
     def paper(cls) -> ProjectConfig:
-        """M = 5 networks per arm as in the paper, 70,000 training episodes each, reuse."""
-        return cls(networks=PAPER_NETWORKS, budget_episodes=70_000)
+        """M = 5 networks per arm as in the paper, 70,000 training episodes each (and
+        per retraining: a retraining's budget is a training's), reuse."""
+        return cls(
+            networks=PAPER_NETWORKS, budget_episodes=70_000, retrain_budget_episodes=70_000
+        )
 
     @classmethod
     def full(cls) -> ProjectConfig:

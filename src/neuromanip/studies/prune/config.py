@@ -14,6 +14,7 @@ from typing import Any, Literal
 
 from neuromanip.config import Knobs, at_scale, knob
 from neuromanip.errors import UserError
+from neuromanip.rl.config import DQNConfig
 from neuromanip.studies.prune.claims import (
     PAPER_ANALYSIS_EPISODES,
     PAPER_SAMPLE_EPISODES,
@@ -24,6 +25,12 @@ from neuromanip.studies.reach.config import ReachStudyConfig
 
 #: τ values of the Figure 4A sweep (the seed's range 0 … 0.4 in steps of 0.05).
 SWEEP_TAUS: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(9))
+#: A retraining's budget: a fresh training's (``DQNConfig.budget_episodes``). The seed
+#: counts a retraining like a training, in "episodes executed until the validation set is
+#: passed"; measured (``benchmarks/prune_retraining.py``, design refit_training_budget):
+#: with it every one of three reduced 48-wide networks passes again (27,520, 9,152 and
+#: 3,520 episodes), with 10,000 one of them does not.
+RETRAIN_BUDGET_EPISODES = DQNConfig.budget_episodes
 #: The arm ``reproduce`` prunes (its reach part's 3-joint networks).
 N_JOINTS = 3
 #: Networks of the ``reach prune`` command (and ``run``) when no scale is named.
@@ -70,8 +77,9 @@ class PruneConfig(Knobs):
         range=_EPISODES,
     )
     retrain_budget_episodes: int = knob(
-        10_000,
-        "training episodes per retraining before it counts as not revalidated",
+        RETRAIN_BUDGET_EPISODES,
+        "training episodes per retraining before it counts as not revalidated (default: a "
+        "fresh training's budget; the seed retrains until the validation set is passed)",
         range=(1, 100_000_000),
     )
     refit: bool = knob(
