@@ -231,9 +231,7 @@ class ProjectConfig(Knobs):
     def paper(cls) -> ProjectConfig:
         """M = 5 networks per arm as in the paper, 70,000 training episodes each (and
         per retraining: a retraining's budget is a training's), reuse."""
-        return cls(
-            networks=PAPER_NETWORKS, budget_episodes=70_000, retrain_budget_episodes=70_000
-        )
+        return cls(networks=PAPER_NETWORKS, budget_episodes=70_000, retrain_budget_episodes=70_000)
 
     @classmethod
     def full(cls) -> ProjectConfig:
