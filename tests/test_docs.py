@@ -3,11 +3,13 @@ figure list and benchmark block renders to exactly what the page holds."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
 
 from neuromanip.docs_render import BLOCK, pages, render, render_text
+from neuromanip.errors import UserError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,3 +43,29 @@ def test_a_hand_edit_inside_a_block_is_caught(tmp_path: Path) -> None:
 def test_the_readme_is_short() -> None:
     assert len((ROOT / "README.md").read_text().splitlines()) <= 200
     assert ROOT / "README.md" in pages(ROOT)
+
+
+def test_an_inline_number_is_rendered_from_its_results() -> None:
+    """A prose number between ``nm:value`` marks comes from the results file (a published
+    part or a benchmark); a hand edit is caught; an unknown key is refused in one line."""
+    page = ROOT / "docs" / "studies" / "grasp.md"
+    record = json.loads((ROOT / "docs" / "results" / "grasp" / "results.json").read_text())
+    wanted = format(record["source"]["paper_optimum_rate_after_15_mean"], ".3f")
+    text = "x <!-- nm:value grasp paper_optimum_rate_after_15_mean .3f -->0.999<!-- /nm --> y"
+    fresh = render_text(text, page, ROOT)
+    assert (
+        fresh
+        == f"x <!-- nm:value grasp paper_optimum_rate_after_15_mean .3f -->{wanted}<!-- /nm --> y"
+    )
+    bench = json.loads(
+        (ROOT / "benchmarks" / "results" / "prune_retraining_refit.json").read_text()
+    )
+    nets = bench["designs"]["refit"]["networks"]
+    text = (
+        "<!-- nm:value bench:prune_retraining_refit designs.refit.networks.1.neurons_per_layer -->"
+    )
+    assert render_text(text + "<!-- /nm -->", page, ROOT) == (
+        text + "[" + " ".join(str(v) for v in nets[1]["neurons_per_layer"]) + "]<!-- /nm -->"
+    )
+    with pytest.raises(UserError, match=r"docs/results/grasp has no 'no_such_key'"):
+        render_text("<!-- nm:value grasp no_such_key -->1<!-- /nm -->", page, ROOT)

@@ -9,6 +9,11 @@ A page marks a generated block with an HTML comment pair::
     ...                                   (replaced on every render)
     <!-- /neuromanip -->
 
+and a number inside prose with an inline pair (the format spec is Python's, optional)::
+
+    <!-- nm:value grasp paper_optimum_rate_after_15 .3f -->0.830<!-- /nm -->
+    <!-- nm:value bench:prune_wide_w256 readings.layer.steps.2.passed_again -->3/3<!-- /nm -->
+
 Tables come from ``docs/results/<part>/results.json`` (written by ``neuromanip reproduce
 --publish``) through ``StudyPart.rows``, the code that makes the HTML report's rows, and
 ``claims.rows_markdown``, the code that writes summary.md. ``python -m
@@ -28,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from neuromanip.claims import Row, rows_markdown
+from neuromanip.errors import UserError
 from neuromanip.publish import load_published
 from neuromanip.reproduce import load_part
 
@@ -35,6 +41,12 @@ BLOCK = re.compile(
     r"(<!-- neuromanip:(?P<kind>rows|figures|bench) (?P<args>[^>]*?) -->\n)(?P<body>.*?)"
     r"(<!-- /neuromanip -->)",
     re.S,
+)
+
+
+INLINE = re.compile(
+    r"<!-- nm:value (?P<source>[\w:]+) (?P<key>[^\s>]+)(?: (?P<spec>[^\s>]+))? -->"
+    r"(?P<body>[^<]*)<!-- /nm -->"
 )
 
 
@@ -180,6 +192,39 @@ def bench_block(bench_dir: Path, name: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _lookup(data: Any, key: str, where: str) -> Any:
+    """``data`` at the dotted ``key`` (a list's items by index); a flat key that itself
+    holds dots is found first."""
+    if isinstance(data, dict) and key in data:
+        return data[key]
+    for part in key.split("."):
+        try:
+            data = data[int(part)] if isinstance(data, list) else data[part]
+        except (KeyError, IndexError, ValueError, TypeError):
+            raise UserError(f"docs: {where} has no {key!r} (at {part!r})") from None
+    return data
+
+
+def inline_value(results_dir: Path, bench_dir: Path, source: str, key: str, spec: str) -> str:
+    """One number of a published part (``source`` = its name) or of a benchmark results
+    file (``source`` = ``bench:<name>``), formatted with ``spec``."""
+    if source.startswith("bench:"):
+        name = source.removeprefix("bench:")
+        data = json.loads((bench_dir / f"{name}.json").read_text())
+        where = f"benchmarks/results/{name}.json"
+    else:
+        data = load_published(results_dir, source)["source"]
+        where = f"docs/results/{source}"
+    value = _lookup(data, key, where)
+    if isinstance(value, list):
+        return _cell(value)
+    try:
+        return format(value, spec)
+    except (TypeError, ValueError):
+        problem = f"{key!r} = {value!r} does not take format {spec!r}"
+        raise UserError(f"docs: {where} {problem}") from None
+
+
 def render_text(text: str, page: Path, root: Path) -> str:
     """``text`` with every generated block rendered afresh."""
     results_dir = root / "docs" / "results"
@@ -197,7 +242,14 @@ def render_text(text: str, page: Path, root: Path) -> str:
             body = bench_block(bench_dir, name)
         return f"{match.group(1)}{body}{match.group(5)}"
 
-    return BLOCK.sub(block, text)
+    def value(match: re.Match[str]) -> str:
+        body = inline_value(
+            results_dir, bench_dir, match["source"], match["key"], match["spec"] or ""
+        )
+        whole = match.group(0)
+        return whole[: match.start("body") - match.start()] + body + "<!-- /nm -->"
+
+    return INLINE.sub(value, BLOCK.sub(block, text))
 
 
 def pages(root: Path) -> list[Path]:
