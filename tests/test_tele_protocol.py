@@ -664,3 +664,30 @@ def test_scripted_session_study_and_cli(tmp_path: Path) -> None:
         argv = ["tele", "--local", "--scenario", str(scenario), "--out", str(tmp_path / "x")]
         bad = runner.invoke(app, argv + args)
         assert bad.exit_code == 2 and message in bad.output, bad.output
+
+
+def test_a_scale_runs_its_sessions_unless_a_session_is_named(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """`tele --local --scale quick` replays the scale's three sessions and records the
+    scale; --controller/--feedback replace them by the one session named. (typer's own
+    copy of click once made every option look user-given, so a scale ran one session.)"""
+    from typer.testing import CliRunner
+
+    import neuromanip.studies.tele.study as tele_study
+    from neuromanip.cli import app
+    from neuromanip.studies.tele.config import TeleStudyConfig
+
+    seen: list[TeleStudyConfig] = []
+
+    def capture(study: TeleStudyConfig, *_: Any, **__: Any) -> dict[str, Any]:
+        seen.append(study)
+        return {}
+
+    monkeypatch.setattr(tele_study, "run", capture)
+    runner = CliRunner()
+    argv = ["tele", "--local", "--scale", "quick", "--out", str(tmp_path / "q")]
+    assert runner.invoke(app, argv).exit_code == 0
+    assert seen[-1] == TeleStudyConfig.quick()
+    assert runner.invoke(app, [*argv, "--feedback", "camera"]).exit_code == 0
+    assert seen[-1].sessions == ("pwm_camera",)

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import Annotated, Any
 
 import typer
-from click.core import ParameterSource
 
 from neuromanip.cli.common import (
     SCALE_HELP,
@@ -115,8 +114,10 @@ def _study_config(
     check_controller_kind(controller)
     check_feedback_kind(feedback)
     base = at_scale(TeleStudyConfig, scale.value) if scale is not None else TeleStudyConfig()
+    # by name: typer ships its own copy of click, whose ParameterSource is another enum
+    # than click.core's (comparing members across the two is always unequal)
     chosen = any(
-        ctx.get_parameter_source(name) not in (None, ParameterSource.DEFAULT)
+        getattr(ctx.get_parameter_source(name), "name", "DEFAULT") != "DEFAULT"
         for name in ("controller", "feedback")
     )
     keep = scale is not None and not chosen
