@@ -55,6 +55,7 @@ def step_row(step: dict[str, Any]) -> dict[str, Any]:
         "successes_after_retraining": [n["successes_after_retraining"] for n in nets],
         "episodes_to_revalidate": [n["episodes_to_revalidate"] for n in nets],
         "episodes_retrained": [n["episodes_retrained"] for n in nets],
+        "retrain_s": [round(float(n["retrain_s"]), 1) for n in nets],
     }
 
 
@@ -92,6 +93,7 @@ def main() -> None:
         analysis_episodes=20,
         retrain_budget_episodes=args.retrain_budget_episodes,
     )
+    trained = json.loads((args.trained / "results.json").read_text())
     rows: dict[str, Any] = {}
     for reading in args.readings:
         prune = dataclasses.replace(base, max_distance=reading)
@@ -110,7 +112,8 @@ def main() -> None:
         rows[reading] = {
             "steps": steps,
             **shape_marks(steps[-1]["mean_neurons_per_layer"]),
-            "wall_s": round(time.perf_counter() - start, 1),
+            "retrain_s_total": round(sum(sum(st["retrain_s"]) for st in steps), 1),
+            "wall_s_this_run": round(time.perf_counter() - start, 1),  # small on reuse
         }
         last = steps[-1]
         print(f"{reading:<18} {last['mean_neurons_per_layer']} passed {last['passed_again']}")
@@ -121,6 +124,8 @@ def main() -> None:
                 "trained_folder": str(args.trained),
                 "width": dqn.width,
                 "trained_networks": dqn.networks,
+                "trained_episodes_to_confirm": trained.get("episodes_to_confirm"),
+                "trained_successes": trained.get("successes"),
                 "tau": args.tau,
                 "steps": args.steps,
                 "retrain_budget_episodes": args.retrain_budget_episodes,
