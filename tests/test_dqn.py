@@ -29,6 +29,60 @@ def test_ensemble_is_bit_identical_to_separate_runs() -> None:
     )
 
 
+def _same_rows(a: EnsembleDQN, rows_a: list[int], b: EnsembleDQN, rows_b: list[int]) -> None:
+    """Online and target weights, Adam moments of ``a``'s rows equal ``b``'s, exactly."""
+    for net in ("online", "target"):
+        sa, sb = getattr(a, net).state_dict(), getattr(b, net).state_dict()
+        for key in sa:
+            assert torch.equal(sa[key][rows_a], sb[key][rows_b]), (net, key)
+    for pa, pb in zip(a.online.parameters(), b.online.parameters(), strict=True):
+        for moment in ("exp_avg", "exp_avg_sq"):
+            assert torch.equal(
+                a.optimizer.state[pa][moment][rows_a], b.optimizer.state[pb][moment][rows_b]
+            )
+
+
+def test_a_network_that_leaves_the_batch_changes_no_other_number() -> None:
+    """Network 1 leaves after round 2: networks 0 and 2 then compute exactly what they do
+    when every network stays (weights, targets, Adam moments, validation), the batch
+    shrinks to two rows and its env steps stop where it left."""
+    arm = ArmConfig(n_joints=3, max_steps=20)
+    config = DQNConfig(networks=3, seed=5, **SMALL)
+    every, leaving = EnsembleDQN(arm, config), EnsembleDQN(arm, config)
+    for _ in range(2):
+        every.run_round()
+        leaving.run_round()
+    leaving.retire([1])
+    assert leaving.members == [0, 2] and leaving.online.members == 2
+    assert leaving.arms.batch == 2 * SMALL["envs_per_network"]
+    for _ in range(2):
+        every.run_round()
+        leaving.run_round()
+    _same_rows(every, [0, 2], leaving, [0, 1])
+    np.testing.assert_array_equal(every.validate()[[0, 2]], leaving.validate())
+    assert leaving.env_steps_per_network() == [80, 40, 80]
+    with pytest.raises(ValueError, match="at least one network must stay"):
+        leaving.retire([0, 2])
+
+
+def test_a_checkpoint_after_a_network_left_resumes_exactly() -> None:
+    """Saved after network 0 left, loaded into a fresh learner of all three networks: the
+    same rows leave, and the next round is the uninterrupted run's."""
+    arm = ArmConfig(n_joints=3, max_steps=20)
+    config = DQNConfig(networks=3, seed=5, **SMALL)
+    a = EnsembleDQN(arm, config)
+    for _ in range(2):
+        a.run_round()
+    a.retire([0])
+    tensors, meta = a.state_tensors(), a.state_meta()
+    b = EnsembleDQN(arm, config)
+    b.load_state(tensors, meta)
+    assert b.members == [1, 2] and b.retired_steps == {0: 40}
+    a.run_round()
+    b.run_round()
+    _same_rows(a, [0, 1], b, [0, 1])
+
+
 def test_n_step_returns_are_exact() -> None:
     arm = ArmConfig(n_joints=2, max_steps=4)
     agent = EnsembleDQN(arm, DQNConfig(networks=1, envs_per_network=1, n_step=3, gamma=0.5))

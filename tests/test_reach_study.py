@@ -275,3 +275,20 @@ def test_a_pass_counts_only_when_fresh_goals_confirm_it(tmp_path: Path) -> None:
     assert paper_rule["passed"] == [True] and paper_rule["confirmed"] == [False]
     assert paper_rule["confirmation_attempts"] == [0]
     assert paper_rule["env_steps_per_network"] == 4 * 20
+
+
+def test_a_network_that_passed_leaves_the_batch(tmp_path: Path) -> None:
+    """Two frozen networks at r̄ = 0.194: network 0 passes (confirmed) at the first
+    validation and leaves the batch; network 1 passes at the second. The env steps count
+    network 0's 20 steps per arm and network 1's 40 (with every network to the end: 40
+    each), and the policy saved for network 0 is the one that passed."""
+    training = frozen(tmp_path / "two", 0.194, networks=2)
+    results = training.run()
+    assert results["passed"] == [True, True] and results["episodes_to_confirm"] == [4, 8]
+    assert training.agent.members == [1] and training.agent.retired_steps == {0: 20}
+    assert results["env_steps"] == (20 + 40) * TINY_DQN["envs_per_network"]
+    metrics = read_jsonl(tmp_path / "two" / "metrics.jsonl")
+    assert [r["validation_successes"][0] for r in metrics] == [286, None]
+    kept = frozen(tmp_path / "kept", 0.194, networks=2, retire_passed=False).run()
+    assert kept["env_steps"] == 2 * 40 * TINY_DQN["envs_per_network"]
+    assert kept["successes"] == results["successes"]

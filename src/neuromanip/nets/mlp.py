@@ -132,6 +132,18 @@ class MLPEnsemble(nn.Module):
         copied to the CPU (for saving, whatever device the ensemble is on)."""
         return {k: v[m : m + 1].detach().to("cpu", copy=True) for k, v in self.state_dict().items()}
 
+    def select(self, rows: Sequence[int]) -> MLPEnsemble:
+        """A new ensemble of the members at ``rows`` (copies of their weights, on this
+        ensemble's device), in that order."""
+        index = torch.as_tensor(list(rows), dtype=torch.int64, device=self.device)
+        net = type(self)(self.in_dim, self.widths, self.out_dim, seeds=[0] * len(index))
+        net.to(self.device)
+        with torch.no_grad():
+            for name, value in self.state_dict().items():
+                getattr(net, name).copy_(value.index_select(0, index))
+        net.requires_grad_(any(p.requires_grad for p in self.parameters()))
+        return net
+
     @classmethod
     def from_state(
         cls, state: dict[str, torch.Tensor], *, in_dim: int, out_dim: int

@@ -76,6 +76,11 @@ class DQNConfig(Knobs):
     budget_episodes: int = knob(
         200_000, "training episodes per network before giving up on validation"
     )
+    retire_passed: bool = knob(
+        True,
+        "a network that has passed leaves the batch (its rows no longer computed); the "
+        "others compute exactly what they would have (False: every network to the end)",
+    )
     torch_threads: int = knob(
         1,
         "torch intra-op threads while training; these small matrices run fastest on one "

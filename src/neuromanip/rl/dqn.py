@@ -22,6 +22,12 @@ sampling come only from generators seeded by ``seed + m``, and the loss is the s
 the members' own losses, so training M networks together computes what M separate
 runs would.
 
+Networks that have passed leave the batch (``retire``, called by the training when
+``DQNConfig.retire_passed``): their rows go from the networks, Adam moments, replay
+memory, arms and generators, so a round costs only what the networks still learning
+need, and every remaining network computes exactly what it did before. ``members``
+names the networks the rows belong to.
+
 Devices (``DQNConfig.device``): the online and target networks, the Adam moments, the
 replay memory and the round's histories live on the configured torch device; the arms
 are simulated on the CPU (numpy), so each control step moves the observations there in
@@ -42,7 +48,7 @@ import torch
 from neuromanip.nets.mlp import MLPEnsemble, resolve_device
 from neuromanip.rl.config import ALLOWED_WIDTHS as ALLOWED_WIDTHS
 from neuromanip.rl.config import DQNConfig as DQNConfig
-from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state
+from neuromanip.rl.optim_state import adam_state_tensors, load_adam_state, select_adam_state
 from neuromanip.rl.replay import EnsembleReplay
 from neuromanip.rl.sampling import gumbel_triplets, reset_members
 from neuromanip.rl.validation import CONFIRM_STREAM as CONFIRM_STREAM
@@ -108,6 +114,10 @@ class EnsembleDQN(GreedyTests):
         )
         self.replay = EnsembleReplay(m, config.buffer_size, arm.obs_dim, n, device=self.device)
         self.arms = PlanarArmBatch(arm, batch=m * config.envs_per_network)
+        self.members: list[int] = list(range(m))
+        """The network each row belongs to (all of them until some retire)."""
+        self.retired_steps: dict[int, int] = {}
+        """Control steps per arm at which each retired network left the batch."""
         self.rounds = 0
         self.steps_per_arm = 0
         self.updates = 0
@@ -139,7 +149,7 @@ class EnsembleDQN(GreedyTests):
     def run_round(self) -> dict[str, float]:
         """Run one 60-step episode on every arm, learning once per step; store transitions."""
         c, arm = self.config, self.arm_config
-        m, b, n, steps = c.networks, c.envs_per_network, arm.n_joints, arm.max_steps
+        m, b, n, steps = len(self.members), c.envs_per_network, arm.n_joints, arm.max_steps
         reset_members(self.arms, self.env_rngs, b)
         dev = self.device
         obs_hist = torch.empty(steps + 1, m, b, arm.obs_dim, device=dev)
@@ -176,7 +186,41 @@ class EnsembleDQN(GreedyTests):
         """The arms' observations (M, B, obs_dim) as float32 on the device, in one move."""
         c = self.config
         obs = torch.as_tensor(self.arms.observe(), dtype=torch.float32)
-        return obs.reshape(c.networks, c.envs_per_network, -1).to(self.device)
+        return obs.reshape(len(self.members), c.envs_per_network, -1).to(self.device)
+
+    # -- networks leaving the batch -------------------------------------------------------
+    def retire(self, networks: list[int]) -> None:
+        """Take ``networks`` (network ids, see ``members``) out of the batch: their rows
+        leave the online and target networks, the Adam moments, the replay memory, the
+        arms and the generator lists. The others' numbers are unchanged."""
+        gone = set(networks) & set(self.members)
+        if not gone:
+            return
+        rows = [r for r, mid in enumerate(self.members) if mid not in gone]
+        if not rows:
+            raise ValueError("retire: at least one network must stay in the batch")
+        for mid in sorted(gone):
+            self.retired_steps[mid] = self.steps_per_arm
+        old_params = list(self.online.parameters())
+        online = self.online.select(rows)
+        optimizer = torch.optim.Adam(
+            online.parameters(), lr=self.config.learning_rate, foreach=True
+        )
+        select_adam_state(self.optimizer, old_params, optimizer, list(online.parameters()), rows)
+        self.online, self.optimizer = online, optimizer
+        self.target = self.target.select(rows)
+        self.target.requires_grad_(False)
+        self.replay.select(rows)
+        self.arms = PlanarArmBatch(self.arm_config, batch=len(rows) * self.config.envs_per_network)
+        for name in ("members", "seeds", "env_rngs", "explore_gens", "sample_gens"):
+            values = getattr(self, name)
+            setattr(self, name, [values[r] for r in rows])
+
+    def env_steps_per_network(self) -> list[int]:
+        """Control steps per arm each network has run (the batch's count, or where it
+        left), in network order."""
+        total = self.config.networks
+        return [self.retired_steps.get(m, self.steps_per_arm) for m in range(total)]
 
     def _store(self, obs: torch.Tensor, act: torch.Tensor, rew: torch.Tensor) -> None:
         """Turn one round's histories (on one device) into n-step transitions and push
@@ -254,10 +298,10 @@ class EnsembleDQN(GreedyTests):
         for k, v in self.target.state_dict().items():
             tensors[f"target.{k}"] = v.cpu()
         tensors.update(adam_state_tensors(self.optimizer, list(self.online.parameters())))
-        for i, g in enumerate(self.explore_gens):
-            tensors[f"rng.explore.{i}"] = g.get_state()
-        for i, g in enumerate(self.sample_gens):
-            tensors[f"rng.sample.{i}"] = g.get_state()
+        for mid, g in zip(self.members, self.explore_gens, strict=True):
+            tensors[f"rng.explore.{mid}"] = g.get_state()
+        for mid, g in zip(self.members, self.sample_gens, strict=True):
+            tensors[f"rng.sample.{mid}"] = g.get_state()
         tensors.update(self.replay.state())
         return tensors
 
@@ -271,20 +315,27 @@ class EnsembleDQN(GreedyTests):
             "confirmations": self.confirmations,
             "replay_pointer": self.replay.pointer,
             "env_rngs": [r.bit_generator.state for r in self.env_rngs],
+            "members": list(self.members),
+            "retired_steps": {str(k): v for k, v in self.retired_steps.items()},
         }
 
     def load_state(self, tensors: dict[str, torch.Tensor], meta: dict[str, Any]) -> None:
         """Restore from ``state_tensors`` and ``state_meta`` (tensors on any device,
-        placed on this learner's: a run resumes on another device than it was saved on)."""
+        placed on this learner's: a run resumes on another device than it was saved on).
+        Networks that had left the batch leave it here too, before the rows are filled."""
+        members = [int(x) for x in meta.get("members", self.members)]
+        self.retire([m for m in self.members if m not in members])
+        if members != self.members:
+            raise ValueError(f"the checkpoint's networks {members} are not {self.members}")
         prefix_online = {k[7:]: v for k, v in tensors.items() if k.startswith("online.")}
         prefix_target = {k[7:]: v for k, v in tensors.items() if k.startswith("target.")}
         self.online.load_state_dict(prefix_online)
         self.target.load_state_dict(prefix_target)
         load_adam_state(self.optimizer, list(self.online.parameters()), tensors)
-        for i, g in enumerate(self.explore_gens):
-            g.set_state(tensors[f"rng.explore.{i}"].cpu())
-        for i, g in enumerate(self.sample_gens):
-            g.set_state(tensors[f"rng.sample.{i}"].cpu())
+        for mid, g in zip(self.members, self.explore_gens, strict=True):
+            g.set_state(tensors[f"rng.explore.{mid}"].cpu())
+        for mid, g in zip(self.members, self.sample_gens, strict=True):
+            g.set_state(tensors[f"rng.sample.{mid}"].cpu())
         self.replay.load(tensors, int(meta["replay_pointer"]))
         for rng, state in zip(self.env_rngs, meta["env_rngs"], strict=True):
             rng.bit_generator.state = state
@@ -293,3 +344,4 @@ class EnsembleDQN(GreedyTests):
         self.updates = int(meta["updates"])
         self.validations = int(meta["validations"])
         self.confirmations = int(meta.get("confirmations", 0))
+        self.retired_steps = {int(k): int(v) for k, v in meta.get("retired_steps", {}).items()}

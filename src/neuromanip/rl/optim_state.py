@@ -37,3 +37,23 @@ def load_adam_state(
                 "exp_avg_sq": tensors[f"adam.{i}.exp_avg_sq"].to(p.device, copy=True),
                 "step": torch.tensor(float(tensors[f"adam.{i}.step"][0])),
             }
+
+
+def select_adam_state(
+    old: torch.optim.Optimizer,
+    old_params: Sequence[torch.nn.Parameter],
+    new: torch.optim.Optimizer,
+    new_params: Sequence[torch.nn.Parameter],
+    rows: Sequence[int],
+) -> None:
+    """Give ``new`` (over ``new_params``, the members at ``rows`` of ``old_params``, member
+    axis first) the moments of those members from ``old``; the step count is shared."""
+    for p_old, p_new in zip(old_params, new_params, strict=True):
+        st = old.state.get(p_old, {})
+        if st:
+            index = torch.as_tensor(list(rows), dtype=torch.int64, device=p_old.device)
+            new.state[p_new] = {
+                "exp_avg": st["exp_avg"].index_select(0, index),
+                "exp_avg_sq": st["exp_avg_sq"].index_select(0, index),
+                "step": st["step"].clone(),
+            }

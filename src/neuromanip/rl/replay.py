@@ -78,6 +78,14 @@ class EnsembleReplay:
             self.discount[rows, idx],
         )
 
+    def select(self, rows: Sequence[int]) -> None:
+        """Keep only the members at ``rows`` (in that order), e.g. when networks that have
+        passed leave the batch; the pointer and size are shared and stay."""
+        index = torch.as_tensor(list(rows), dtype=torch.int64, device=self.device)
+        for name in ("obs", "next_obs", "action", "ret", "discount"):
+            setattr(self, name, getattr(self, name).index_select(0, index))
+        self.members = len(index)
+
     def state(self) -> dict[str, torch.Tensor]:
         """The filled part of the memory, for a checkpoint, as CPU tensors."""
         n = self.size

@@ -232,6 +232,11 @@ def reuse_progress(out: Path, config: ProjectConfig) -> dict[str, Any]:
         return {"validations": 0}
     seeds = config.reuse_seeds
     table = np.array([r["validation_successes"] for r in lines], dtype=np.float64)
+    # A network that passed and left the batch is no longer validated (null): it keeps
+    # its last (passing) count.
+    for row in range(1, len(table)):
+        gap = np.isnan(table[row])
+        table[row, gap] = table[row - 1, gap]
     episodes = np.array([r["episodes"] for r in lines])
     passed = table >= required_successes()
     result: dict[str, Any] = {"validations": len(lines), "episodes_so_far": int(episodes[-1])}

@@ -26,7 +26,8 @@ def learning_curve(
     fig, ax = new_figure()
     if lines:
         episodes = [r["episodes"] for r in lines]
-        table = np.array([r["validation_successes"] for r in lines])
+        # a network that passed and left the batch is no longer validated (null: a gap)
+        table = np.array([r["validation_successes"] for r in lines], dtype=np.float64)
         for m in range(table.shape[1]):
             ax.plot(episodes, table[:, m] / validation_episodes, lw=1, alpha=0.7)
     ax.axhline(

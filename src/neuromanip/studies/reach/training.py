@@ -188,16 +188,28 @@ class ReachTraining:
         all_passed = all(self.counts(r) for r in self.records)
         return all_passed or self.episodes_per_network >= self.dqn.budget_episodes
 
-    def _validate(self) -> list[int]:
-        successes = [int(k) for k in self.agent.validate()]
+    def _rows(self) -> list[int]:
+        """The network each of the learner's rows belongs to (``EnsembleDQN.members``;
+        all networks for a learner whose networks never leave the batch)."""
+        return list(getattr(self.agent, "members", range(self.dqn.networks)))
+
+    def _validate(self) -> list[int | None]:
+        """The paper's test for the networks still in the batch (None for those that
+        left it), the confirmation where one passes, and their records."""
+        rows = self._rows()
+        by_row = [int(k) for k in self.agent.validate()]
+        row_of = {m: r for r, m in enumerate(rows)}
+        successes: list[int | None] = [None] * self.dqn.networks
+        for m, k in zip(rows, by_row, strict=True):
+            successes[m] = k
         episodes = self.episodes_per_network
         passing = [
             m
-            for m, (r, k) in enumerate(zip(self.records, successes, strict=True))
-            if not self.counts(r) and self.agent.passes(k)
+            for m in rows
+            if not self.counts(self.records[m]) and self.agent.passes(by_row[row_of[m]])
         ]
         for m in passing:
-            record, k = self.records[m], successes[m]
+            record, k = self.records[m], by_row[row_of[m]]
             if not record.validated:  # the paper's rule: the first pass
                 record.validated = True
                 record.successes = k
@@ -208,7 +220,7 @@ class ReachTraining:
         for m in passing:
             record = self.records[m]
             if confirmation is not None:
-                c = int(confirmation[m])
+                c = int(confirmation[row_of[m]])
                 record.confirmation_attempts += 1
                 record.best_confirmation_successes = max(record.best_confirmation_successes, c)
                 if not self.agent.passes(c):
@@ -222,10 +234,13 @@ class ReachTraining:
         if counted:  # a held-out test on fresh goals, reported beside the counted pass
             test = self.agent.final_rewards(stream=2, index=0) >= self.arm.success_reward
             for m in counted:
-                self.records[m].test_successes = int(test[m].sum())
-                self.passed_states[m] = self.agent.online.member_state(m)
-        for record, k in zip(self.records, successes, strict=True):
-            record.best_successes = max(record.best_successes, k)
+                self.records[m].test_successes = int(test[row_of[m]].sum())
+                self.passed_states[m] = self.agent.online.member_state(row_of[m])
+        for m in rows:
+            self.records[m].best_successes = max(self.records[m].best_successes, by_row[row_of[m]])
+        leaving = [m for m in counted if getattr(self.dqn, "retire_passed", False)]
+        if leaving and len(leaving) < len(rows) and hasattr(self.agent, "retire"):
+            self.agent.retire(leaving)  # the last networks stay: the training ends anyway
         return successes
 
     def _wall_s(self) -> float:
@@ -261,8 +276,11 @@ class ReachTraining:
 
     def finish(self, wall_s: float) -> dict[str, Any]:
         """Write policies, results.json and figures."""
+        rows = self._rows()
         for m in range(self.dqn.networks):
-            state = self.passed_states.get(m, self.agent.online.member_state(m))
+            state = self.passed_states.get(m)
+            if state is None:  # never passed, so never left the batch
+                state = self.agent.online.member_state(rows.index(m))
             save_policy(self.out / "policies" / f"net{m}.safetensors", state, self.arm)
         for record in self.records:
             if not record.validated:
@@ -297,7 +315,7 @@ class ReachTraining:
             "mean_episodes_to_confirm": float(np.mean(confirmed_eps)) if confirmed_eps else None,
             "passed": [self.counts(r) for r in self.records],
             "wall_s": wall_s,
-            "env_steps": self.agent.steps_per_arm * self.dqn.envs_per_network * self.dqn.networks,
+            "env_steps": sum(self._steps_per_network()) * self.dqn.envs_per_network,
             "env_steps_per_network": self.agent.steps_per_arm * self.dqn.envs_per_network,
             "gradient_steps": self.agent.updates,
         }
@@ -312,6 +330,11 @@ class ReachTraining:
             required_successes=required_successes(),
         )
         return written
+
+    def _steps_per_network(self) -> list[int]:
+        """Control steps per arm each network ran (to where it left the batch)."""
+        steps = getattr(self.agent, "env_steps_per_network", None)
+        return steps() if steps is not None else [self.agent.steps_per_arm] * self.dqn.networks
 
     def _transfer(self) -> dict[str, Any]:
         """Each network's greedy policy on the fast arm and on the MuJoCo arm, same goals."""
