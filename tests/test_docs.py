@@ -69,3 +69,12 @@ def test_an_inline_number_is_rendered_from_its_results() -> None:
     )
     with pytest.raises(UserError, match=r"docs/results/grasp has no 'no_such_key'"):
         render_text("<!-- nm:value grasp no_such_key -->1<!-- /nm -->", page, ROOT)
+
+
+def test_an_inline_number_may_not_open_a_line() -> None:
+    """Markdown reads a comment that opens a line as an HTML block and drops the rest
+    of the paragraph, so the renderer refuses it, naming the page and line."""
+    page = ROOT / "docs" / "studies" / "grasp.md"
+    text = "text\n  <!-- nm:value grasp paper_optimum_rate_after_15_mean .3f -->1<!-- /nm -->\n"
+    with pytest.raises(UserError, match=r"grasp\.md line 2: an nm:value mark opens the line"):
+        render_text(text, page, ROOT)

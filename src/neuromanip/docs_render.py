@@ -225,8 +225,19 @@ def inline_value(results_dir: Path, bench_dir: Path, source: str, key: str, spec
         raise UserError(f"docs: {where} {problem}") from None
 
 
+LINE_START = re.compile(r"^[ \t]*<!-- nm:value", re.M)
+
+
 def render_text(text: str, page: Path, root: Path) -> str:
-    """``text`` with every generated block rendered afresh."""
+    """``text`` with every generated block rendered afresh. An inline number may not
+    open a line: Markdown reads a comment there as the start of an HTML block and drops
+    the rest of the paragraph."""
+    if (opening := LINE_START.search(text)) is not None:
+        line = text.count("\n", 0, opening.start()) + 1
+        raise UserError(
+            f"docs: {page.name} line {line}: an nm:value mark opens the line; put text "
+            "before it on the same line"
+        )
     results_dir = root / "docs" / "results"
     bench_dir = root / "benchmarks" / "results"
 
