@@ -61,14 +61,13 @@ def test_an_inline_number_is_rendered_from_its_results() -> None:
         (ROOT / "benchmarks" / "results" / "prune_retraining_refit.json").read_text()
     )
     nets = bench["designs"]["refit"]["networks"]
-    text = (
-        "<!-- nm:value bench:prune_retraining_refit designs.refit.networks.1.neurons_per_layer -->"
-    )
+    key = "designs.refit.networks.1.neurons_per_layer"
+    text = f"sizes <!-- nm:value bench:prune_retraining_refit {key} -->"
     assert render_text(text + "<!-- /nm -->", page, ROOT) == (
         text + "[" + " ".join(str(v) for v in nets[1]["neurons_per_layer"]) + "]<!-- /nm -->"
     )
     with pytest.raises(UserError, match=r"docs/results/grasp has no 'no_such_key'"):
-        render_text("<!-- nm:value grasp no_such_key -->1<!-- /nm -->", page, ROOT)
+        render_text("x <!-- nm:value grasp no_such_key -->1<!-- /nm -->", page, ROOT)
 
 
 def test_an_inline_number_may_not_open_a_line() -> None:
