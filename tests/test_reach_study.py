@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import gymnasium as gym
@@ -75,18 +76,24 @@ def test_load_policy_drives_the_gymnasium_env(tmp_path: Path) -> None:
         obs, *_ = env.step(action)
 
 
-def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path: Path) -> None:
-    tiny(tmp_path / "whole").run()
+class Crash(Exception):
+    """Raised by ``crash_at`` to stop a training mid-run."""
 
-    class Crash(Exception):
-        pass
 
-    def crash_at_round_4(training: ReachTraining) -> None:
-        if training.agent.rounds == 4:
+def crash_at(rounds: int) -> Callable[[ReachTraining], None]:
+    """A progress callback that stops a training after ``rounds`` rounds."""
+
+    def crash(training: ReachTraining) -> None:
+        if training.agent.rounds == rounds:
             raise Crash
 
+    return crash
+
+
+def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path: Path) -> None:
+    tiny(tmp_path / "whole").run()
     with pytest.raises(Crash):
-        tiny(tmp_path / "cut").run(progress=crash_at_round_4)
+        tiny(tmp_path / "cut").run(progress=crash_at(4))
     tiny(tmp_path / "cut", resume=True).run()
     for m in range(2):
         a, _ = load_checkpoint(tmp_path / "whole" / "policies" / f"net{m}.safetensors")
@@ -100,16 +107,8 @@ def test_resume_after_a_crash_equals_an_uninterrupted_run(tmp_path: Path) -> Non
 def test_a_training_written_before_a_knob_existed_resumes(tmp_path: Path) -> None:
     """A training whose config.json predates ``dqn.device`` resumes from its checkpoint
     while the knob keeps its default (the claim is checked against the dataclasses)."""
-
-    class Crash(Exception):
-        pass
-
-    def crash_at_round_2(training: ReachTraining) -> None:
-        if training.agent.rounds == 2:
-            raise Crash
-
     with pytest.raises(Crash):
-        tiny(tmp_path / "run").run(progress=crash_at_round_2)
+        tiny(tmp_path / "run").run(progress=crash_at(2))
     config_file = tmp_path / "run" / "config.json"
     saved = json.loads(config_file.read_text())
     del saved["dqn"]["device"]
