@@ -288,7 +288,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="fail on stale blocks")
     parser.add_argument("--root", type=Path, default=Path.cwd())
     args = parser.parse_args(argv)
-    stale = render(args.root, check=args.check)
+    try:
+        stale = render(args.root, check=args.check)
+    except UserError as exc:  # a page's mistake: one line, nothing written past it
+        print(f"docs_render: {exc}", file=sys.stderr)
+        return 2
     for page in stale:
         print(f"{'stale' if args.check else 'rendered'}: {page}")
     return 1 if args.check and stale else 0
