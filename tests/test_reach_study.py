@@ -288,6 +288,19 @@ def test_a_network_that_passed_leaves_the_batch(tmp_path: Path) -> None:
     assert results["env_steps"] == (20 + 40) * TINY_DQN["envs_per_network"]
     metrics = read_jsonl(tmp_path / "two" / "metrics.jsonl")
     assert [r["validation_successes"][0] for r in metrics] == [286, None]
+    # stopped after network 0 left and resumed from the checkpoint: the same run
+    cut = frozen(tmp_path / "cut", 0.194, networks=2)
+    cut.checkpoint_every_s = 0.0
+    with pytest.raises(Crash):
+        cut.run(progress=crash_at(2))
+    again = ReachTraining(
+        cut.arm, cut.dqn, tmp_path / "cut", resume=True, checkpoint_every_s=0.0,
+        transfer_episodes=0,
+    )  # fmt: skip
+    assert again.agent.members == [1]
+    resumed = again.run()
+    for key in ("passed", "episodes_to_confirm", "successes", "env_steps"):
+        assert resumed[key] == results[key], key
     kept = frozen(tmp_path / "kept", 0.194, networks=2, retire_passed=False).run()
     assert kept["env_steps"] == 2 * 40 * TINY_DQN["envs_per_network"]
     assert kept["successes"] == results["successes"]
