@@ -216,12 +216,6 @@ class EnsembleDQN(GreedyTests):
             values = getattr(self, name)
             setattr(self, name, [values[r] for r in rows])
 
-    def env_steps_per_network(self) -> list[int]:
-        """Control steps per arm each network has run (the batch's count, or where it
-        left), in network order."""
-        total = self.config.networks
-        return [self.retired_steps.get(m, self.steps_per_arm) for m in range(total)]
-
     def _store(self, obs: torch.Tensor, act: torch.Tensor, rew: torch.Tensor) -> None:
         """Turn one round's histories (on one device) into n-step transitions and push
         them."""

@@ -111,6 +111,8 @@ class EnsemblePPO(GreedyTests):
         self.arms = PlanarArmBatch(arm, batch=m * config.envs_per_network)
         self.rounds = 0
         self.steps_per_arm = 0
+        self.members: list[int] = list(range(m))  # PPO networks never leave the batch
+        self.retired_steps: dict[int, int] = {}
         self.updates = 0
         self.validations = 0
         self.confirmations = 0

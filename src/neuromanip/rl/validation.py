@@ -105,15 +105,25 @@ def validation_rngs(seeds: list[int], stream: int, index: int) -> list[np.random
 class GreedyTests:
     """The tests of a reach learner's greedy policy, shared by every learner: the class
     provides ``online`` (the network whose 3n outputs are read as triplets),
-    ``arm_config``, ``seeds`` (one per network), ``device`` and the counters
-    ``validations`` and ``confirmations``."""
+    ``arm_config``, ``seeds`` (one per row), ``members`` (the network each row belongs
+    to), ``retired_steps`` (where networks that left the batch left it), ``device`` and
+    the counters ``steps_per_arm``, ``validations`` and ``confirmations``."""
 
     online: MLPEnsemble
     arm_config: ArmConfig
     seeds: list[int]
+    members: list[int]
+    retired_steps: dict[int, int]
     device: torch.device
+    steps_per_arm: int
     validations: int
     confirmations: int
+
+    def env_steps_per_network(self) -> list[int]:
+        """Control steps per arm each network has run (the batch's count, or where it
+        left), in network order."""
+        total = len(self.members) + len(self.retired_steps)
+        return [self.retired_steps.get(m, self.steps_per_arm) for m in range(total)]
 
     def final_rewards(
         self, stream: int, index: int, episodes: int = VALIDATION_EPISODES

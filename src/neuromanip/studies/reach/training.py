@@ -189,9 +189,8 @@ class ReachTraining:
         return all_passed or self.episodes_per_network >= self.dqn.budget_episodes
 
     def _rows(self) -> list[int]:
-        """The network each of the learner's rows belongs to (``EnsembleDQN.members``;
-        all networks for a learner whose networks never leave the batch)."""
-        return list(getattr(self.agent, "members", range(self.dqn.networks)))
+        """The network each of the learner's rows belongs to (``GreedyTests.members``)."""
+        return list(self.agent.members)
 
     def _validate(self) -> list[int | None]:
         """The paper's test for the networks still in the batch (None for those that
@@ -238,9 +237,10 @@ class ReachTraining:
                 self.passed_states[m] = self.agent.online.member_state(row_of[m])
         for m in rows:
             self.records[m].best_successes = max(self.records[m].best_successes, by_row[row_of[m]])
-        leaving = [m for m in counted if getattr(self.dqn, "retire_passed", False)]
-        if leaving and len(leaving) < len(rows) and hasattr(self.agent, "retire"):
-            self.agent.retire(leaving)  # the last networks stay: the training ends anyway
+        agent = self.agent  # networks that passed leave a DQN's batch; the last stay
+        leaving = 0 < len(counted) < len(rows)
+        if isinstance(agent, EnsembleDQN) and agent.config.retire_passed and leaving:
+            agent.retire(counted)
         return successes
 
     def _wall_s(self) -> float:
@@ -315,7 +315,7 @@ class ReachTraining:
             "mean_episodes_to_confirm": float(np.mean(confirmed_eps)) if confirmed_eps else None,
             "passed": [self.counts(r) for r in self.records],
             "wall_s": wall_s,
-            "env_steps": sum(self._steps_per_network()) * self.dqn.envs_per_network,
+            "env_steps": sum(self.agent.env_steps_per_network()) * self.dqn.envs_per_network,
             "env_steps_per_network": self.agent.steps_per_arm * self.dqn.envs_per_network,
             "gradient_steps": self.agent.updates,
         }
@@ -330,11 +330,6 @@ class ReachTraining:
             required_successes=required_successes(),
         )
         return written
-
-    def _steps_per_network(self) -> list[int]:
-        """Control steps per arm each network ran (to where it left the batch)."""
-        steps = getattr(self.agent, "env_steps_per_network", None)
-        return steps() if steps is not None else [self.agent.steps_per_arm] * self.dqn.networks
 
     def _transfer(self) -> dict[str, Any]:
         """Each network's greedy policy on the fast arm and on the MuJoCo arm, same goals."""
