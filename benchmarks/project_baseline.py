@@ -28,6 +28,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from neuromanip.config import config_hash, with_overrides
 from neuromanip.runs import atomic_write_json
 from neuromanip.studies.project.config import ProjectConfig
@@ -65,9 +67,7 @@ def summary(results: dict[str, Any], prune: dict[str, Any]) -> dict[str, Any]:
                 out[f"{kind}_{method}_{metric}_mean"] = results[f"{key}_mean"]
                 out[f"{kind}_{method}_{metric}_sd"] = results[f"{key}_sd"]
     finding = results["findings"]["5_layerwise_diagonal"]
-    projection = cell["layer_projection"]
-    columns = range(len(projection))
-    best = [max(columns, key=lambda i, j=j: projection[i][j]) for j in columns]
+    best = np.argmax(np.asarray(cell["layer_projection"]), axis=0).tolist()  # per target
     out["finding_5"] = {
         "holds": finding["holds"],
         "diagonal_is_column_max": finding["diagonal_is_column_max"],

@@ -42,6 +42,14 @@ from neuromanip.studies.reach.training import ReachTraining
 PAPER_SHAPE = [51.6, 21.0, 15.9, 12.6, 10.2, 16.7]
 
 
+def shape_marks(mean: list[float]) -> dict[str, bool]:
+    """Whether a mean pruned shape (six layers) has the paper's two features: the inner
+    layers cut most (their mean below the first and the last layer) and the last layer
+    larger than the one before."""
+    inner = float(np.mean(mean[1:5])) < min(mean[0], mean[5])
+    return {"inner_layers_cut_most": bool(inner), "last_layer_above_penultimate": mean[5] > mean[4]}
+
+
 def trained_networks(args: argparse.Namespace, arm: ArmConfig, dqn: DQNConfig) -> Path:
     """The training folder to prune: given, or trained here (resumable)."""
     if args.trained is not None:
@@ -99,9 +107,7 @@ def main() -> None:
             row["mean_neurons_per_layer"] = widths.mean(axis=0).round(1).tolist()
             row["sd_neurons_per_layer"] = widths.std(axis=0).round(1).tolist()
             row["mean_total_neurons"] = float(widths.sum(axis=1).mean())
-            mean = widths.mean(axis=0)
-            row["inner_layers_cut_most"] = bool(mean[1:5].mean() < min(mean[0], mean[5]))
-            row["last_layer_above_penultimate"] = bool(mean[-1] > mean[-2])
+            row.update(shape_marks(widths.mean(axis=0).tolist()))
             row["mean_successes_after"] = float(
                 np.mean([n["successes_after"] for n in row["networks"]])
             )

@@ -37,8 +37,7 @@ from neuromanip.runs import atomic_write_json
 from neuromanip.sim.arm_config import ArmConfig
 from neuromanip.studies.prune.config import PruneConfig
 from neuromanip.studies.prune.study import run
-
-PAPER_SHAPE = [51.6, 21.0, 15.9, 12.6, 10.2, 16.7]
+from prune_readings import PAPER_SHAPE, shape_marks  # benchmarks/ is the script's path
 
 
 def step_row(step: dict[str, Any]) -> dict[str, Any]:
@@ -57,12 +56,6 @@ def step_row(step: dict[str, Any]) -> dict[str, Any]:
         "episodes_retrained": [n["episodes_retrained"] for n in nets],
         "retrain_s": [round(float(n["retrain_s"]), 1) for n in nets],
     }
-
-
-def shape_marks(mean: list[float]) -> dict[str, bool]:
-    """Whether a mean pruned shape has the paper's two features."""
-    inner = min(mean[1:5]) < min(mean[0], mean[5])
-    return {"inner_layers_cut_most": bool(inner), "last_layer_above_penultimate": mean[5] > mean[4]}
 
 
 def main() -> None:
