@@ -46,12 +46,8 @@ import torch
 from neuromanip.rl.dqn import DQNConfig
 from neuromanip.runs import atomic_write_json
 from neuromanip.sim.arm_config import ArmConfig
-from neuromanip.studies.prune.config import PruneConfig
+from neuromanip.studies.prune.config import RETRAIN_BUDGET_EPISODES, PruneConfig
 from neuromanip.studies.prune.study import run
-
-#: A fresh training's budget (``DQNConfig.budget_episodes``): the seed counts a
-#: retraining, like a training, in "episodes executed until the validation set is passed".
-TRAINING_BUDGET = DQNConfig().budget_episodes
 
 DESIGNS: dict[str, dict[str, Any]] = {
     "as_before": {"refit": False},
@@ -69,7 +65,7 @@ DESIGNS: dict[str, dict[str, Any]] = {
         "retrain_learning_rate": 1e-4,
         "retrain_warmup_rounds": 10,
     },
-    "refit_training_budget": {"refit": True, "retrain_budget_episodes": TRAINING_BUDGET},
+    "refit_training_budget": {"refit": True, "retrain_budget_episodes": RETRAIN_BUDGET_EPISODES},
 }
 
 
